@@ -333,7 +333,7 @@ pub const MAX_TABLE_STEP_TIMES_RATE: f64 = 0.04;
 /// P as bounded through the Hamiltonian, without solving for it), so that the table is accurate
 /// between grid points too; the `h_riccati` grid points stay table entries. The split stops at
 /// the table size limit.
-fn table_intervals(
+pub(crate) fn table_intervals(
     problem: &LqrProblem,
     p_terminal: &Matrix4<f64>,
     design: &LqrDesign,

@@ -1,13 +1,20 @@
 //! Pure numerics of the cart-pole and its LQR: no FFI, no XML, no allocation on the step path.
 // The Riccati solvers are reached through `riccati`, which re-exports them.
 mod care;
+// The gain's sensitivities are reached through `sensitivity`, which re-exports them.
+mod care_sensitivity;
 pub mod cartpole;
+pub mod cartpole_tangent;
+pub mod closed_loop_tangent;
+mod dual;
 pub mod jacobian;
 pub mod lqr;
 mod lyapunov;
 pub mod riccati;
 mod riccati_sweep;
+mod riccati_sweep_tangent;
 pub mod rk2;
+pub mod sensitivity;
 
 /// `[f(0), f(1), f(2), f(3)]`, always inlined (unlike `std::array::from_fn`, whose internals the
 /// optimiser does not always inline: on the Riccati sweep that cost a call per entry).

@@ -90,7 +90,42 @@ pub fn riccati_backward_rk2_visit<V: FnMut(usize, &Matrix4<f64>)>(
     p_terminal: &Matrix4<f64>,
     horizon: f64,
     h: f64,
-    mut visit: V,
+    visit: V,
+) -> Result<SweepCount, RiccatiError> {
+    riccati_backward_rk2_observe(problem, p_terminal, horizon, h, &mut GridPoints(visit))
+}
+
+/// What a backward sweep reports as it goes: every grid point (as
+/// [`riccati_backward_rk2_visit`]'s `visit`) and every accepted RK2 sub-step, which is what a
+/// tangent sweep must follow to differentiate exactly the scheme that was run.
+pub(crate) trait SweepObserver {
+    /// `P(t_i)`, for `i = n, n-1, ..., 0`.
+    fn point(&mut self, i: usize, p: &Matrix4<f64>);
+    /// An accepted explicit-midpoint step of length `step` from `p` toward earlier times
+    /// (`p` is the sweep's symmetric state before the step); called before the grid point the
+    /// step ends on, if it ends on one.
+    fn substep(&mut self, p: &Matrix4<f64>, step: f64);
+}
+
+/// The observer of [`riccati_backward_rk2_visit`]: grid points only.
+struct GridPoints<V>(V);
+
+impl<V: FnMut(usize, &Matrix4<f64>)> SweepObserver for GridPoints<V> {
+    #[inline(always)]
+    fn point(&mut self, i: usize, p: &Matrix4<f64>) {
+        (self.0)(i, p)
+    }
+    #[inline(always)]
+    fn substep(&mut self, _p: &Matrix4<f64>, _step: f64) {}
+}
+
+/// [`riccati_backward_rk2_visit`] with a [`SweepObserver`] (which also sees the sub-steps).
+pub(crate) fn riccati_backward_rk2_observe<O: SweepObserver>(
+    problem: &LqrProblem,
+    p_terminal: &Matrix4<f64>,
+    horizon: f64,
+    h: f64,
+    observer: &mut O,
 ) -> Result<SweepCount, RiccatiError> {
     problem.check()?;
     if !is_finite(p_terminal) {
@@ -99,7 +134,7 @@ pub fn riccati_backward_rk2_visit<V: FnMut(usize, &Matrix4<f64>)>(
         });
     }
     let n = riccati_grid_intervals(horizon, h)?;
-    visit(n, p_terminal);
+    observer.point(n, p_terminal);
     if n == 0 {
         return Ok(SweepCount {
             intervals: 0,
@@ -112,13 +147,25 @@ pub fn riccati_backward_rk2_visit<V: FnMut(usize, &Matrix4<f64>)>(
     let mut substeps: u64 = 0;
     if is_second_order(problem) {
         for i in (0..n).rev() {
-            state = advance_one_interval::<true>(problem, state, grid_step, &mut substeps)?;
-            visit(i, &state.0);
+            state = advance_one_interval::<true, O>(
+                problem,
+                state,
+                grid_step,
+                &mut substeps,
+                observer,
+            )?;
+            observer.point(i, &state.0);
         }
     } else {
         for i in (0..n).rev() {
-            state = advance_one_interval::<false>(problem, state, grid_step, &mut substeps)?;
-            visit(i, &state.0);
+            state = advance_one_interval::<false, O>(
+                problem,
+                state,
+                grid_step,
+                &mut substeps,
+                observer,
+            )?;
+            observer.point(i, &state.0);
         }
     }
     Ok(SweepCount {
@@ -245,7 +292,8 @@ fn square_columns(m: &[[f64; 4]; 4]) -> [[f64; 4]; 4] {
 /// Moves `p` back by `interval` in sub-steps `s` with `s * rate <= MAX_STEP_TIMES_RATE` at the
 /// start of each; a sub-step is redone at half the size if the rate at its end exceeds twice
 /// that (P can grow fast, e.g. `P ~ Q (T - t)` right after `P(T) = 0` with large Q).
-/// `substeps` counts every attempt against [`MAX_RICCATI_SUBSTEPS`].
+/// `substeps` counts every attempt against [`MAX_RICCATI_SUBSTEPS`]; `observer` sees each
+/// accepted one.
 /// `rate` is `flow_rate_bound` at `p` (or an upper bound that decides alike), passed in and out
 /// so that each state's is computed once.
 ///
@@ -253,11 +301,12 @@ fn square_columns(m: &[[f64; 4]; 4]) -> [[f64; 4]; 4] {
 /// piece" or "accept" gives the answer `flow_rate_bound` would; only otherwise is the exact
 /// bound computed, and then used.
 #[inline(always)]
-fn advance_one_interval<const KINEMATIC: bool>(
+fn advance_one_interval<const KINEMATIC: bool, O: SweepObserver>(
     problem: &LqrProblem,
     (mut p, mut rate): (Matrix4<f64>, Rate),
     interval: f64,
     substeps: &mut u64,
+    observer: &mut O,
 ) -> Result<(Matrix4<f64>, Rate), RiccatiError> {
     // "A whole interval in one piece" is the strictest test a rate has to pass, so a bound that
     // passes it also passes the acceptance test of any sub-step (none is longer than an interval).
@@ -289,6 +338,7 @@ fn advance_one_interval<const KINEMATIC: bool>(
             }
             pieces *= 2.0;
         };
+        observer.substep(&p, step);
         (p, rate) = (next, next_rate);
         remaining -= step;
         if last {
