@@ -31,7 +31,9 @@ pub fn care_tangent(
     let max_real_part = spectral_abscissa(&closed_loop).ok_or(SensitivityError::NonFinite {
         stage: "the closed-loop eigenvalues",
     })?;
-    if !(max_real_part < -CLOSED_LOOP_TOLERANCE * closed_loop.norm().max(1.0)) {
+    // NaN (unreachable: the eigenvalues were finite) would also be refused.
+    let margin = CLOSED_LOOP_TOLERANCE * closed_loop.norm().max(1.0);
+    if max_real_part.is_nan() || max_real_part >= -margin {
         return Err(SensitivityError::SingularLyapunov { max_real_part });
     }
     let forcing = riccati_operator_tangent(problem, dproblem, p, &Matrix4::zeros());
@@ -60,9 +62,9 @@ pub(crate) fn constant_gain_tangent(
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::physics::cartpole_tangent::tests::{moved, relative, step_for, PLANTS, PLANT_NAMES};
+    use crate::physics::cartpole_tangent::tests::{moved, relative, step_for, PLANTS};
     use crate::physics::lqr::{design_gain_schedule, gain_from_riccati, GainSchedule};
-    use crate::physics::sensitivity::gain_schedule_tangent;
+    use crate::physics::sensitivity::{gain_schedule_tangent, SERVED_PARAMETERS};
 
     /// Two operating points: the paper's example 4, and another plant with other weights.
     pub(crate) fn designs() -> [(CartPole, LqrDesign); 2] {
@@ -79,14 +81,16 @@ pub(crate) mod tests {
         ]
     }
 
-    /// Every parameter the gain is differentiated by, with a copy of (plant, design) moved by
-    /// `delta` along it.
+    /// Every parameter a constant gain is differentiated by.
     pub(crate) fn served_parameters() -> Vec<&'static str> {
-        let mut names = PLANT_NAMES.to_vec();
-        names.extend(["q_x", "q_x_dot", "q_theta", "q_theta_dot", "r"]);
-        names
+        let constant_gain = |name: &&str| *name != "terminal_weight"; // no effect on it
+        SERVED_PARAMETERS
+            .into_iter()
+            .filter(constant_gain)
+            .collect()
     }
 
+    /// `(plant, design)` with the parameter `name` moved by `delta`.
     pub(crate) fn moved_design(
         (plant, design): &(CartPole, LqrDesign),
         name: &str,
@@ -132,7 +136,7 @@ pub(crate) mod tests {
 
     #[test]
     fn the_constant_gain_tangent_matches_central_differences() {
-        // Measured: worst error 7e-10 relative to max |dK_j| (tolerance 1e-7), over the 12
+        // Measured: worst error 2.0e-8 relative to max |dK_j| (tolerance 1e-7), over the 12
         // served parameters at both operating points.
         let mut worst: f64 = 0.0;
         for point in designs() {

@@ -1,6 +1,6 @@
 //! The cart-pole's formulas differentiated along a direction in parameter (and state, force)
 //! space: the upright linearisation `A(p), B(p)`, the right-hand side and the energy. Each is
-//! the formula of `cartpole.rs` evaluated on [`Dual`] numbers (forward mode, exact up to
+//! the formula of `cartpole.rs` evaluated on dual numbers (`dual.rs`) (forward mode, exact up to
 //! rounding); the underflow guard `mul_or_zero` is left out, it changes values by 1e-300 at most.
 
 use crate::physics::cartpole::{CartPole, State};
@@ -206,7 +206,7 @@ pub(crate) mod tests {
 
     #[test]
     fn linearisation_tangent_matches_central_differences() {
-        // Measured: worst relative error 2e-9 (tolerance 1e-7).
+        // Measured: worst relative error 1.7e-10 (tolerance 1e-7).
         let mut worst: f64 = 0.0;
         for plant in PLANTS {
             let (a0, b0) = plant.linearise();
@@ -229,6 +229,7 @@ pub(crate) mod tests {
             }
         }
         assert!(worst < 1e-7, "worst relative error {worst:e}");
+        eprintln!("linearisation tangent: worst relative error {worst:e}");
         // With no friction, dA/dc and dA/db are not zero (the friction columns appear).
         let (da, _) = CartPole::PAPER.linearise_tangent(&CartPole::unit_direction("c").unwrap());
         assert!(da[(1, 3)] > 0.0 && da[(3, 3)] < 0.0);
@@ -236,7 +237,7 @@ pub(crate) mod tests {
 
     #[test]
     fn rhs_and_energy_tangents_match_central_differences() {
-        // Measured: worst relative error 3e-9 (tolerance 1e-7), over every parameter, state
+        // Measured: worst relative error 2.8e-10 (tolerance 1e-7), over every parameter, state
         // component and the force, at two states of each plant.
         let states: [(State, f64); 2] =
             [([0.3, -1.2, 0.8, 2.5], 1.7), ([-2.0, 2.0, 1.0, 0.0], 0.0)];
@@ -284,5 +285,6 @@ pub(crate) mod tests {
             }
         }
         assert!(worst < 1e-7, "worst relative error {worst:e}");
+        eprintln!("right-hand side and energy tangents: worst relative error {worst:e}");
     }
 }

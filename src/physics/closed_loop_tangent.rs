@@ -65,7 +65,9 @@ mod tests {
     use super::*;
     use crate::physics::cartpole_tangent::tests::{relative, step_for, PLANTS};
     use crate::physics::lqr::{design_gain_schedule, LqrDesign};
-    use crate::physics::sensitivity::{gain_schedule_tangent, ParameterDirection};
+    use crate::physics::sensitivity::{
+        gain_schedule_tangent, ParameterDirection, SERVED_PARAMETERS,
+    };
 
     /// The closed loop's knowns as one vector of named values.
     #[derive(Clone, Copy)]
@@ -118,7 +120,7 @@ mod tests {
     #[test]
     fn the_closed_loop_tangent_matches_central_differences() {
         // Two plants with friction (so every parameter can be stepped both ways), a constant gain
-        // and a gain table read between its grid points. Measured: worst error 4e-9 relative
+        // and a gain table read between its grid points. Measured: worst error 3.5e-9 relative
         // to max(|d|, 1) (tolerance 1e-6).
         let knowns = [
             Knowns {
@@ -146,32 +148,14 @@ mod tests {
                 disturbance: 0.8,
             },
         ];
-        let names = [
-            "M",
-            "m",
-            "l",
-            "I",
-            "g",
-            "c",
-            "b",
-            "q_x",
-            "q_x_dot",
-            "q_theta",
-            "q_theta_dot",
-            "r",
-            "terminal_weight",
-            "x_start",
-            "x_dot_start",
-            "theta_start",
-            "theta_dot_start",
-            "x_ref",
-            "F_disturbance",
-        ];
+        let mut names = SERVED_PARAMETERS.to_vec();
+        names.extend(STATE_NAMES);
+        names.extend(["x_ref", "F_disturbance"]);
         let t = 0.377; // between grid points of the table
         let mut worst: f64 = 0.0;
         for point in knowns {
             let schedule = design_gain_schedule(&point.plant, &point.design, 0.0).unwrap();
-            for name in names {
+            for &name in &names {
                 if name == "terminal_weight" && point.design.horizon == 0.0 {
                     continue; // no effect on a constant gain (and 0, its default, is its bound)
                 }

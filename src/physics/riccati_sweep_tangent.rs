@@ -10,7 +10,7 @@
 //! grid moves with `horizon` and `h_riccati` themselves, which therefore have no derivative.
 
 use crate::physics::cartpole::CartPole;
-use crate::physics::lqr::{table_intervals, Gain, GainTable, LqrDesign, LqrError};
+use crate::physics::lqr::{table_intervals, GainTable, LqrDesign, LqrError};
 use crate::physics::riccati::{LqrProblem, RiccatiError, SweepCount};
 use crate::physics::riccati_sweep::{riccati_backward_rk2_observe, SweepObserver};
 use crate::physics::sensitivity::{
@@ -130,13 +130,11 @@ pub(crate) fn gain_table_tangent(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::physics::care_sensitivity::tests::{
-        designs, moved_design, served_parameters, value_of,
-    };
+    use crate::physics::care_sensitivity::tests::{designs, moved_design, value_of};
     use crate::physics::cartpole_tangent::tests::{relative, step_for};
-    use crate::physics::lqr::{design_gain_schedule, gain_from_riccati, GainSchedule};
+    use crate::physics::lqr::{design_gain_schedule, gain_from_riccati, Gain, GainSchedule};
     use crate::physics::riccati::riccati_backward_rk2_visit;
-    use crate::physics::sensitivity::gain_schedule_tangent;
+    use crate::physics::sensitivity::{gain_schedule_tangent, SERVED_PARAMETERS};
 
     /// The table as `design_gain_schedule` computes it, without its validation (the central
     /// differences at `c = 0` step to a negative friction).
@@ -197,12 +195,10 @@ mod tests {
     #[test]
     fn the_table_tangent_matches_central_differences_of_the_table() {
         // Every entry of the table, every served parameter and terminal_weight.
-        // Measured: worst error 3e-9 relative to the largest |dK| of the table (tolerance 1e-6).
+        // Measured: worst error 5.1e-9 relative to the largest |dK| of the table (tolerance 1e-6).
         let mut worst: f64 = 0.0;
         for point in finite_designs() {
-            let mut names = served_parameters();
-            names.push("terminal_weight");
-            for name in names {
+            for name in SERVED_PARAMETERS {
                 let e = step_for(value_of(&point, name));
                 let (pp, dp) = moved_design(&point, name, e);
                 let (pm, dm) = moved_design(&point, name, -e);
@@ -361,7 +357,8 @@ mod tests {
     #[test]
     fn a_long_horizon_tangent_tends_to_the_constant_gains() {
         // K(0) of a long horizon is the algebraic gain; so is its derivative (example 4, the
-        // table converges like exp(-1.4 t)). Measured: 2e-10 relative (tolerance 1e-7).
+        // table has converged to rounding by t = 0). Measured: 1.1e-14 relative to max |dK|
+        // (tolerance 1e-10).
         let plant = CartPole::PAPER;
         let finite = LqrDesign {
             horizon: 20.0,
@@ -383,7 +380,7 @@ mod tests {
             let scale = dk.iter().fold(0.0f64, |s, v| s.max(v.abs()));
             for j in 0..4 {
                 let error = relative(table.gains[0][j], dk[j], scale);
-                assert!(error < 1e-7, "{name}: {:?} vs {dk:?}", table.gains[0]);
+                assert!(error < 1e-10, "{name}: {:?} vs {dk:?}", table.gains[0]);
             }
         }
     }

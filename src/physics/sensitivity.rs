@@ -20,6 +20,27 @@ use std::fmt;
 /// The FMI names of Q's diagonal entries, in order.
 const Q_NAMES: [&str; 4] = ["q_x", "q_x_dot", "q_theta", "q_theta_dot"];
 
+/// The FMI names of the parameters the gain has derivatives by (where it has any at all).
+pub const SERVED_PARAMETERS: [&str; 13] = [
+    "M",
+    "m",
+    "l",
+    "I",
+    "g",
+    "c",
+    "b",
+    "q_x",
+    "q_x_dot",
+    "q_theta",
+    "q_theta_dot",
+    "r",
+    "terminal_weight",
+];
+
+/// The FMI names of the parameters that set the finite-horizon table's grid: the gain is
+/// piecewise in them (see [`SensitivityError::Piecewise`]).
+pub const GRID_PARAMETERS: [&str; 2] = ["horizon", "h_riccati"];
+
 /// A direction in the space of every parameter the gain depends on: the rate of change of each,
 /// held in the fields of the parameters themselves (`plant.cart_mass` is `dM`, `design.r` is
 /// `dr`, ...). The gain is linear in it, so a seed vector over several parameters is one
@@ -82,28 +103,14 @@ impl ParameterDirection {
 
     /// The name of the first parameter whose rate is not finite.
     fn first_non_finite(&self) -> Option<&'static str> {
-        const NAMES: [&str; 15] = [
-            "M",
-            "m",
-            "l",
-            "I",
-            "g",
-            "c",
-            "b",
-            "q_x",
-            "q_x_dot",
-            "q_theta",
-            "q_theta_dot",
-            "r",
-            "horizon",
-            "terminal_weight",
-            "h_riccati",
-        ];
         let mut copy = *self;
-        NAMES.into_iter().find(|name| {
-            copy.parameter_mut(name)
-                .is_some_and(|rate| !rate.is_finite())
-        })
+        SERVED_PARAMETERS
+            .into_iter()
+            .chain(GRID_PARAMETERS)
+            .find(|name| {
+                copy.parameter_mut(name)
+                    .is_some_and(|rate| !rate.is_finite())
+            })
     }
 }
 
@@ -256,24 +263,8 @@ mod tests {
     #[test]
     fn seeds_name_every_parameter_once() {
         let mut all = ParameterDirection::ZERO;
-        let names = [
-            "M",
-            "m",
-            "l",
-            "I",
-            "g",
-            "c",
-            "b",
-            "q_x",
-            "q_x_dot",
-            "q_theta",
-            "q_theta_dot",
-            "r",
-            "horizon",
-            "terminal_weight",
-            "h_riccati",
-        ];
-        for (k, name) in names.iter().enumerate() {
+        let names = SERVED_PARAMETERS.into_iter().chain(GRID_PARAMETERS);
+        for (k, name) in names.enumerate() {
             assert!(all.seed(name, k as f64 + 1.0), "{name}");
         }
         let d = all.design;
@@ -291,8 +282,8 @@ mod tests {
             d.q_diag[2],
             d.q_diag[3],
             d.r,
-            d.horizon,
             d.terminal_weight,
+            d.horizon,
             d.h_riccati,
         ];
         assert_eq!(fields, std::array::from_fn(|k| k as f64 + 1.0));
@@ -305,7 +296,7 @@ mod tests {
 
     #[test]
     fn the_riccati_operator_tangent_matches_central_differences() {
-        // A general (non-structured) problem and symmetric P, dP: measured error 1e-10 relative
+        // A general (non-structured) problem and symmetric P, dP: measured error 4.5e-11 relative
         // (tolerance 1e-7).
         let problem = LqrProblem {
             a: Matrix4::from_fn(|i, j| ((i * 4 + j) as f64 * 0.37).sin()),
@@ -336,6 +327,10 @@ mod tests {
         let fd = (plus - minus) / (2.0 * e);
         let exact = riccati_operator_tangent(&problem, &dproblem, &p, &dp);
         assert!((exact - fd).norm() < 1e-7 * fd.norm(), "{exact} vs {fd}");
+        eprintln!(
+            "Riccati operator tangent: {:e}",
+            (exact - fd).norm() / fd.norm()
+        );
         // And the gain's tangent.
         let k = |m: &LqrProblem, e: f64| (p + dp * e) * m.b / m.r;
         let fd = (k(&moved_plus, e) - k(&moved_minus, -e)) / (2.0 * e);
