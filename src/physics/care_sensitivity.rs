@@ -45,13 +45,12 @@ pub fn care_tangent(
 
 /// `dK` of the constant gain of `design` on `plant` (`horizon = 0`) along `direction`;
 /// `terminal_weight` and `h_riccati` do not enter a constant gain, so their rates are ignored.
+/// The parameters are checked by the caller.
 pub(crate) fn constant_gain_tangent(
     plant: &CartPole,
     design: &LqrDesign,
     direction: &ParameterDirection,
 ) -> Result<Gain, SensitivityError> {
-    plant.validate().map_err(LqrError::from)?;
-    design.validate().map_err(LqrError::from)?;
     let problem = design.problem(plant);
     let p = solve_care(&problem).map_err(LqrError::from)?;
     let dproblem = problem_tangent(plant, direction);

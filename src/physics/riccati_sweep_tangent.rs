@@ -74,7 +74,7 @@ fn midpoint_step_tangent(
 
 /// `dK_i` of the table `design_gain_schedule(plant, design, t_start)` builds (`horizon > 0`),
 /// along `direction`, as a table on the same grid. `h_riccati` has no derivative (it sets the
-/// grid); `horizon`'s rate is refused by the caller.
+/// grid); `horizon`'s rate and the parameters are checked by the caller.
 pub(crate) fn gain_table_tangent(
     plant: &CartPole,
     design: &LqrDesign,
@@ -86,14 +86,6 @@ pub(crate) fn gain_table_tangent(
             parameter: "h_riccati",
         });
     }
-    plant.validate().map_err(LqrError::from)?;
-    design.validate().map_err(LqrError::from)?;
-    crate::physics::cartpole::check_parameter(
-        "t_start",
-        t_start,
-        crate::physics::cartpole::Rule::Finite,
-    )
-    .map_err(LqrError::from)?;
     // As in `design_gain_schedule`: the same problem, terminal P, grid and step.
     let problem = design.problem(plant);
     let p_terminal = problem.q * design.terminal_weight;

@@ -5,10 +5,28 @@
 //!
 //! Everything is forward mode: one direction (any combination of parameters, as an FMI seed
 //! vector is) costs one Lyapunov solve for a constant gain, one tangent sweep for a table.
+//!
+//! How `fmi2GetDirectionalDerivative(vUnknown, vKnown, dvKnown)` maps onto it (Initialization
+//! Mode, the `InitialUnknowns` of the model description):
+//! 1. Build one [`ParameterDirection`] from [`ParameterDirection::ZERO`] with
+//!    [`ParameterDirection::seed`]`(name, dv)` for every known that is a parameter; the
+//!    `*_start` knowns (or the state outputs), `x_ref`, `F_disturbance` and the controller's
+//!    inputs go into the state, reference and disturbance rates of
+//!    [`crate::physics::closed_loop_tangent::ClosedLoopDirection`].
+//! 2. If any parameter was seeded, `dK = gain_schedule_tangent(plant, design, t_start, &d)?`
+//!    (an `Err` is the `fmi2Error` message, [`SensitivityError`]'s `Display`); `K_*` by the
+//!    seeds is `dK.gain_at(t)`.
+//! 3. `F`, `der(x_dot)`, `der(theta_dot)`:
+//!    [`crate::physics::closed_loop_tangent::closed_loop_tangent`] (for the plant alone,
+//!    [`CartPole::derivatives_tangent`]); `E`:
+//!    [`CartPole::energy_tangent`]; `der(x)`, `der(theta)` are the rates of `x_dot`,
+//!    `theta_dot`.
+//! Continuous-time mode (`Derivatives`, by states and inputs) needs no parameter direction:
+//! [`CartPole::jacobian`] or [`CartPole::derivatives_tangent`] with [`CartPole::ZERO`].
 
 pub use crate::physics::care_sensitivity::care_tangent;
 use crate::physics::care_sensitivity::constant_gain_tangent;
-use crate::physics::cartpole::CartPole;
+use crate::physics::cartpole::{check_parameter, CartPole, Rule};
 use crate::physics::cartpole_tangent::PlantDirection;
 use crate::physics::lqr::{Gain, GainSchedule, LqrDesign, LqrError};
 use crate::physics::riccati::LqrProblem;
@@ -249,6 +267,10 @@ pub fn gain_schedule_tangent(
             parameter: "horizon",
         });
     }
+    // What `design_gain_schedule` checks, in the same order (so the same first error).
+    plant.validate().map_err(LqrError::from)?;
+    design.validate().map_err(LqrError::from)?;
+    check_parameter("t_start", t_start, Rule::Finite).map_err(LqrError::from)?;
     if design.horizon == 0.0 {
         constant_gain_tangent(plant, design, direction).map(GainSchedule::Constant)
     } else {
