@@ -69,11 +69,11 @@ mod tests {
         gain_schedule_tangent, ParameterDirection, SERVED_PARAMETERS,
     };
 
-    /// The closed loop's knowns as one vector of named values.
+    /// The closed loop's knowns, addressed by FMI name (the plant and design parameters are
+    /// held as a direction-shaped value for that).
     #[derive(Clone, Copy)]
     struct Knowns {
-        plant: CartPole,
-        design: LqrDesign,
+        parameters: ParameterDirection,
         w: State,
         w_ref: State,
         disturbance: f64,
@@ -89,30 +89,17 @@ mod tests {
             match name {
                 "x_ref" => &mut self.w_ref[0],
                 "F_disturbance" => &mut self.disturbance,
-                _ => {
-                    if let Some(v) = self.plant.parameter_mut(name) {
-                        return v;
-                    }
-                    match name {
-                        "q_x" => &mut self.design.q_diag[0],
-                        "q_x_dot" => &mut self.design.q_diag[1],
-                        "q_theta" => &mut self.design.q_diag[2],
-                        "q_theta_dot" => &mut self.design.q_diag[3],
-                        "r" => &mut self.design.r,
-                        "terminal_weight" => &mut self.design.terminal_weight,
-                        _ => panic!("{name} is not differentiable"),
-                    }
-                }
+                _ => self.parameters.parameter_mut(name).expect("a known"),
             }
         }
 
         /// `(F, der(w))` at `t`, computed as the FMU does: design, control law, plant.
         fn evaluate(&self, t: f64) -> (f64, State) {
-            let schedule = design_gain_schedule(&self.plant, &self.design, 0.0).expect("design");
+            let ParameterDirection { plant, design } = self.parameters;
+            let schedule = design_gain_schedule(&plant, &design, 0.0).expect("design");
             let force = schedule.control(t, &self.w, &self.w_ref);
             let mut dw = [0.0; 4];
-            self.plant
-                .derivatives(&self.w, force + self.disturbance, &mut dw);
+            plant.derivatives(&self.w, force + self.disturbance, &mut dw);
             (force, dw)
         }
     }
@@ -124,24 +111,28 @@ mod tests {
         // to max(|d|, 1) (tolerance 1e-6).
         let knowns = [
             Knowns {
-                plant: CartPole {
-                    pivot_friction: 0.01,
-                    cart_friction: 0.05,
-                    ..PLANTS[0]
+                parameters: ParameterDirection {
+                    plant: CartPole {
+                        pivot_friction: 0.01,
+                        cart_friction: 0.05,
+                        ..PLANTS[0]
+                    },
+                    design: LqrDesign::PAPER_DEFAULT,
                 },
-                design: LqrDesign::PAPER_DEFAULT,
                 w: [-2.0, 2.0, 1.0, 0.0],
                 w_ref: [0.0; 4],
                 disturbance: 0.0,
             },
             Knowns {
-                plant: PLANTS[1],
-                design: LqrDesign {
-                    q_diag: [2.0, 0.5, 10.0, 0.1],
-                    r: 0.5,
-                    horizon: 1.5,
-                    terminal_weight: 0.7,
-                    h_riccati: 0.01,
+                parameters: ParameterDirection {
+                    plant: PLANTS[1],
+                    design: LqrDesign {
+                        q_diag: [2.0, 0.5, 10.0, 0.1],
+                        r: 0.5,
+                        horizon: 1.5,
+                        terminal_weight: 0.7,
+                        h_riccati: 0.01,
+                    },
                 },
                 w: [0.3, -0.4, 0.2, 0.9],
                 w_ref: [0.5, 0.0, 0.0, 0.0],
@@ -154,9 +145,11 @@ mod tests {
         let t = 0.377; // between grid points of the table
         let mut worst: f64 = 0.0;
         for point in knowns {
-            let schedule = design_gain_schedule(&point.plant, &point.design, 0.0).unwrap();
+            let schedule =
+                design_gain_schedule(&point.parameters.plant, &point.parameters.design, 0.0)
+                    .unwrap();
             for &name in &names {
-                if name == "terminal_weight" && point.design.horizon == 0.0 {
+                if name == "terminal_weight" && point.parameters.design.horizon == 0.0 {
                     continue; // no effect on a constant gain (and 0, its default, is its bound)
                 }
                 let mut direction = ParameterDirection::ZERO;
@@ -169,14 +162,18 @@ mod tests {
                 };
                 let gain;
                 if direction.seed(name, 1.0) {
-                    gain = gain_schedule_tangent(&point.plant, &point.design, 0.0, &direction)
-                        .expect("differentiable");
+                    gain = gain_schedule_tangent(
+                        &point.parameters.plant,
+                        &point.parameters.design,
+                        0.0,
+                        &direction,
+                    )
+                    .expect("differentiable");
                     closed.gain = &gain;
                     closed.plant = direction.plant;
                 } else {
                     let mut unit = Knowns {
-                        plant: CartPole::ZERO,
-                        design: ParameterDirection::ZERO.design,
+                        parameters: ParameterDirection::ZERO,
                         w: [0.0; 4],
                         w_ref: [0.0; 4],
                         disturbance: 0.0,
@@ -187,7 +184,7 @@ mod tests {
                 }
                 let exact = closed_loop_tangent(
                     &ClosedLoopPoint {
-                        plant: &point.plant,
+                        plant: &point.parameters.plant,
                         schedule: &schedule,
                         t,
                         w: point.w,

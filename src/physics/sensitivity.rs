@@ -21,6 +21,7 @@
 //!    [`CartPole::derivatives_tangent`]); `E`:
 //!    [`CartPole::energy_tangent`]; `der(x)`, `der(theta)` are the rates of `x_dot`,
 //!    `theta_dot`.
+//!
 //! Continuous-time mode (`Derivatives`, by states and inputs) needs no parameter direction:
 //! [`CartPole::jacobian`] or [`CartPole::derivatives_tangent`] with [`CartPole::ZERO`].
 
