@@ -148,7 +148,8 @@ mod tests {
 
     /// Finite-horizon operating points: both of `designs()` with a horizon and a terminal
     /// weight, one at the coarse `h_riccati = 0.01` (the table refines it by an integer factor,
-    /// 5 here, decided from rate bounds: constant under the differences' steps).
+    /// 5 here, decided from rate bounds: constant under the differences' steps), and example
+    /// 3's weights.
     fn finite_designs() -> Vec<(CartPole, LqrDesign)> {
         let [(p0, d0), (p1, d1)] = designs();
         vec![
@@ -167,6 +168,16 @@ mod tests {
                     horizon: 1.0,
                     terminal_weight: 0.5,
                     ..d1
+                },
+            ),
+            // Example 3's weights: no Lyapunov equation here, so q_x = 0 is served.
+            (
+                p0,
+                LqrDesign {
+                    q_diag: [0.0, 1.0, 1.0, 1.0],
+                    horizon: 1.0,
+                    terminal_weight: 1.0,
+                    ..d0
                 },
             ),
         ]
