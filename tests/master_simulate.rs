@@ -303,6 +303,38 @@ fn bad_systems_are_refused_with_a_reason() {
     assert!(err.message.contains("step"), "{}", err.message);
 }
 
+#[test]
+fn a_connection_from_anything_but_an_output_is_refused() {
+    // controller.x is an input, controller.q_x a parameter: neither carries a value to feed on.
+    for (source, causality) in [("controller.x", "input"), ("controller.q_x", "parameter")] {
+        let mut system = System::pendulum_lqr(fmu_dir());
+        system.connections.retain(|c| c.to.1 != "F");
+        system
+            .connections
+            .push(Connection::parse(&format!("{source}=plant.F")).expect("connection"));
+        let err = master::simulate_system(&system, &Options::default()).expect_err(source);
+        assert!(
+            err.message.contains("the source is not an output")
+                && err.message.contains(&format!("causality {causality}")),
+            "{source}: {}",
+            err.message
+        );
+    }
+    let dir = fmu_dir();
+    let controller = format!("controller={}", dir.join("LqrController.fmu").display());
+    let plant = format!("plant={}", dir.join("InvertedPendulum.fmu").display());
+    assert_fails_with(
+        &[
+            "simulate",
+            &controller,
+            &plant,
+            "--connect",
+            "controller.x=plant.F",
+        ],
+        "the source is not an output",
+    );
+}
+
 // ---------------------------------------------------------------------------------------------
 // The command line: exit status, messages, the CSV written.
 

@@ -267,6 +267,13 @@ fn run(
         let to = index_of(&c.to.0)?;
         let from_var = fmus[from].1.variable(&c.from.1)?;
         let to_var = fmus[to].1.variable(&c.to.1)?;
+        if from_var.causality != "output" {
+            return Err(format!(
+                "connection {}.{} -> {}.{}: the source is not an output of {} (causality {})",
+                c.from.0, c.from.1, c.to.0, c.to.1, c.from.0, from_var.causality
+            )
+            .into());
+        }
         if to_var.causality != "input" {
             return Err(format!(
                 "connection {}.{} -> {}.{}: the destination is not an input (causality {})",
