@@ -54,13 +54,13 @@ enum Command {
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
         /// Start time (default: the FMU's DefaultExperiment, else 0).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         start_time: Option<f64>,
         /// Stop time (default: the FMU's DefaultExperiment, else 1).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         stop_time: Option<f64>,
         /// Communication step (default: the FMU's DefaultExperiment stepSize).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         step: Option<f64>,
         /// Input signals: a CSV file, first column time, the others named after inputs (linear
         /// interpolation; a time given twice is a step, its second value applies from then on).
@@ -85,7 +85,12 @@ enum Command {
         connect: Vec<String>,
         /// Draw the progress bar (only when stderr is a terminal) once a run has lasted this
         /// many seconds.
-        #[arg(long, value_name = "SECONDS", default_value_t = 0.5)]
+        #[arg(
+            long,
+            value_name = "SECONDS",
+            default_value_t = 0.5,
+            allow_negative_numbers = true
+        )]
         progress_after: f64,
     },
     /// Regenerate the paper's figures 4-8 (x, theta, F of examples 1-4 and figure 8) and the
@@ -109,7 +114,7 @@ enum Command {
         #[arg(long)]
         preset: Option<String>,
         /// Points per axis of a preset's grid.
-        #[arg(long, default_value_t = 41)]
+        #[arg(long, default_value_t = 41, allow_negative_numbers = true)]
         grid: usize,
         /// The FMU to sweep (default: the preset's, from --fmu-dir).
         #[arg(long)]
@@ -124,23 +129,23 @@ enum Command {
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
         /// A random sample of this many points within the axes' ranges instead of the grid.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         samples: Option<usize>,
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
         seed: u64,
-        #[arg(long, default_value_t = 10.0)]
+        #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
         stop_time: f64,
         /// Communication step.
-        #[arg(long, default_value_t = 0.01)]
+        #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
         step: f64,
         /// Balanced: |theta| below this at the end ...
-        #[arg(long, default_value_t = 0.05)]
+        #[arg(long, default_value_t = 0.05, allow_negative_numbers = true)]
         tol_theta: f64,
         /// ... and |x - x_ref| below this.
-        #[arg(long, default_value_t = 0.05)]
+        #[arg(long, default_value_t = 0.05, allow_negative_numbers = true)]
         tol_x: f64,
         /// Worker threads (default: every core).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         threads: Option<usize>,
         #[arg(long, default_value = "target/sweep/sweep.csv")]
         output: PathBuf,
@@ -461,7 +466,19 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // A usage error is a bad input like any other: `error: ...` and exit 1 (clap's default
+        // is 2); --help and --version print and succeed.
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() {
+                ExitCode::FAILURE
+            } else {
+                ExitCode::SUCCESS
+            };
+        }
+    };
     let result = match cli.command {
         Command::Export { out, library } => export(out, library),
         Command::Figures { out, fmu_dir } => run_figures(out, fmu_dir),

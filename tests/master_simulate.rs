@@ -497,6 +497,68 @@ fn cli_reports_an_fmu_without_a_linux_binary() {
     );
 }
 
+/// The exit code and stderr of a run.
+fn cli_status(args: &[&str]) -> (Option<i32>, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_pendulum-fmu"))
+        .args(args)
+        .output()
+        .expect("run pendulum-fmu");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn cli_takes_negative_numbers_as_values() {
+    let path = fmu("InvertedPendulumLqr");
+    let p = path.to_str().expect("utf-8 path");
+    let (ok, stdout, stderr) = cli(&[
+        "simulate",
+        p,
+        "--start-time",
+        "-1",
+        "--stop-time",
+        "-0.5",
+        "--step",
+        "0.25",
+    ]);
+    assert!(ok, "{stderr}");
+    let times: Vec<&str> = stdout
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap_or(""))
+        .collect();
+    assert_eq!(times, ["-1", "-0.75", "-0.5"], "{stdout}");
+    // A negative value the command refuses is refused for what it is, with exit 1.
+    for (args, needle) in [
+        (vec!["--stop-time", "-1"], "the stop time (-1) must be"),
+        (
+            vec!["--step", "-0.01"],
+            "the communication step (-0.01) must be positive",
+        ),
+        (
+            vec!["--start-time", "-1", "--stop-time", "-2"],
+            "the stop time (-2) must be",
+        ),
+    ] {
+        let (code, stderr) = cli_status(&[&["simulate", p][..], &args].concat());
+        assert_eq!(code, Some(1), "{args:?}: {stderr}");
+        assert!(
+            stderr.starts_with("error: ") && stderr.contains(needle),
+            "{args:?}: {stderr}"
+        );
+    }
+    for option in ["--grid", "--threads", "--samples", "--seed"] {
+        let (code, stderr) = cli_status(&["sweep", option, "-1"]);
+        assert_eq!(code, Some(1), "{option}: {stderr}");
+        assert!(
+            stderr.starts_with("error: invalid value '-1' for '") && !stderr.contains("-- -1"),
+            "{option}: {stderr}"
+        );
+    }
+}
+
 #[test]
 fn cli_reports_a_refused_parameter_with_the_fmus_message() {
     let p = fmu("InvertedPendulum");
