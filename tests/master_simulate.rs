@@ -338,11 +338,15 @@ fn a_connection_from_anything_but_an_output_is_refused() {
 // ---------------------------------------------------------------------------------------------
 // The command line: exit status, messages, the CSV written.
 
-fn cli(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_pendulum-fmu"))
+fn cli_output(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_pendulum-fmu"))
         .args(args)
         .output()
-        .expect("run pendulum-fmu");
+        .expect("run pendulum-fmu")
+}
+
+fn cli(args: &[&str]) -> (bool, String, String) {
+    let out = cli_output(args);
     (
         out.status.success(),
         String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -499,10 +503,7 @@ fn cli_reports_an_fmu_without_a_linux_binary() {
 
 /// The exit code and stderr of a run.
 fn cli_status(args: &[&str]) -> (Option<i32>, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_pendulum-fmu"))
-        .args(args)
-        .output()
-        .expect("run pendulum-fmu");
+    let out = cli_output(args);
     (
         out.status.code(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
