@@ -284,6 +284,9 @@ fn sweep(args: SweepArgs) -> Result<(), String> {
         }
     };
     let runs = sweep::run(&spec, threads, &show)?;
+    if let Some((_, signal)) = master::interrupt::received() {
+        return Err(format!("interrupted by {signal}: no result written"));
+    }
     let count = |o: sweep::Outcome| runs.iter().filter(|r| r.outcome == o).count();
     println!(
         "{} runs: {} balanced, {} fell, {} diverged",
@@ -479,6 +482,7 @@ fn main() -> ExitCode {
             };
         }
     };
+    master::interrupt::install();
     let result = match cli.command {
         Command::Export { out, library } => export(out, library),
         Command::Figures { out, fmu_dir } => run_figures(out, fmu_dir),
@@ -553,7 +557,11 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(message) => {
             eprintln!("error: {message}");
-            ExitCode::FAILURE
+            match master::interrupt::received() {
+                // As a shell reports a process ended by a signal: 128 + its number.
+                Some((signal, _)) => ExitCode::from(128 + signal as u8),
+                None => ExitCode::FAILURE,
+            }
         }
     }
 }

@@ -469,6 +469,115 @@ fn cli_reports_a_broken_zip() {
     );
 }
 
+/// A fresh, empty directory for the temporary folders of the runs given `TMPDIR=` it.
+fn empty_tmpdir(name: &str) -> PathBuf {
+    let dir = scratch(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("tmpdir");
+    dir
+}
+
+fn entries(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .expect("read tmpdir")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect()
+}
+
+#[test]
+fn cli_refuses_a_truncated_binary_before_loading_it() {
+    // The FMU's .so cut to half its size: the loader would map past the end (SIGBUS).
+    let original = fmu("InvertedPendulum");
+    let mut source =
+        zip::ZipArchive::new(std::fs::File::open(&original).expect("fmu")).expect("zip");
+    let path = scratch("truncated-binary.fmu");
+    let mut zip = zip::ZipWriter::new(std::fs::File::create(&path).expect("create"));
+    for i in 0..source.len() {
+        let mut entry = source.by_index(i).expect("entry");
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut entry, &mut bytes).expect("read");
+        if entry.name().ends_with(".so") {
+            bytes.truncate(bytes.len() / 2);
+        }
+        zip.start_file(entry.name(), zip::write::SimpleFileOptions::default())
+            .expect("entry");
+        std::io::Write::write_all(&mut zip, &bytes).expect("write");
+    }
+    zip.finish().expect("finish");
+    let tmp = empty_tmpdir("tmp-truncated");
+    let out = Command::new(env!("CARGO_BIN_EXE_pendulum-fmu"))
+        .args(["simulate", path.to_str().expect("utf-8")])
+        .env("TMPDIR", &tmp)
+        .output()
+        .expect("run");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.starts_with("error: cannot load binaries/linux64/InvertedPendulum.so of ")
+            && stderr.contains("the file is truncated"),
+        "{stderr}"
+    );
+    assert_eq!(
+        entries(&tmp),
+        Vec::<String>::new(),
+        "the unpacked FMU is removed"
+    );
+}
+
+#[test]
+fn sigterm_ends_a_run_cleanly_with_the_rows_so_far() {
+    let path = fmu("InvertedPendulumLqr");
+    let tmp = empty_tmpdir("tmp-sigterm");
+    let csv = scratch("sigterm.csv");
+    let child = Command::new(env!("CARGO_BIN_EXE_pendulum-fmu"))
+        .args([
+            "simulate",
+            path.to_str().expect("utf-8"),
+            "--stop-time",
+            "1e7",
+        ])
+        .args(["--step", "0.001", "--output", csv.to_str().expect("utf-8")])
+        .env("TMPDIR", &tmp)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    // Wait until the FMU is unpacked, let it run a little, then SIGTERM.
+    for _ in 0..3000 {
+        if !entries(&tmp).is_empty() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(!entries(&tmp).is_empty(), "the run did not start");
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .expect("kill");
+    assert!(killed.success());
+    let out = child.wait_with_output().expect("wait");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(128 + 15), "{stderr}");
+    assert!(
+        stderr.starts_with("error: interrupted by SIGTERM at t = "),
+        "{stderr}"
+    );
+    assert_eq!(
+        entries(&tmp),
+        Vec::<String>::new(),
+        "the unpacked FMU is removed"
+    );
+    let text = std::fs::read_to_string(&csv).expect("the rows so far");
+    let rows: Vec<&str> = text.lines().collect();
+    assert!(rows.len() > 1000, "{} rows", rows.len());
+    let last = rows[rows.len() - 1];
+    assert_eq!(
+        last.split(',').count(),
+        rows[0].split(',').count(),
+        "the last row is whole: {last}"
+    );
+}
+
 #[test]
 fn cli_reports_a_zip_that_is_not_an_fmu() {
     let path = scratch("not-an-fmu.fmu");

@@ -330,6 +330,7 @@ impl Fmu {
                 if platforms.is_empty() { "none".to_string() } else { platforms.join(", ") }
             ));
         }
+        check_binary(&so, &dir.0, &shown.to_string())?;
         // SAFETY: loading a shared library runs its initialisers; that is what every FMI importer
         // does with the binary of the FMU it was asked to run, and the user chose this FMU.
         let library = unsafe { Library::new(&so) }.map_err(|e| {
@@ -383,6 +384,14 @@ impl Fmu {
             )
         })
     }
+}
+
+/// Refuses a binary whose headers describe more than the file holds (see [`super::binary`]).
+fn check_binary(so: &Path, unpacked: &Path, fmu: &str) -> Result<(), String> {
+    let shown = so.strip_prefix(unpacked).unwrap_or(so).display();
+    let bytes = std::fs::read(so).map_err(|e| format!("cannot read {shown} of {fmu}: {e}"))?;
+    super::binary::check_complete(&bytes)
+        .map_err(|e| format!("cannot load {shown} of {fmu}: {e}; the FMU is damaged"))
 }
 
 /// `file:///absolute/path` with the characters outside RFC 3986's unreserved set and `/`

@@ -3,7 +3,9 @@
 //! the result as CSV in the FMI cross-check format.
 //!
 //! - [`description`]: what it reads from `modelDescription.xml`;
-//! - [`fmu`]: unpacking, loading the binary, calling the FMI functions, the logger;
+//! - [`fmu`]: unpacking, loading the binary (checked first by `binary`), calling the FMI
+//!   functions, the logger;
+//! - [`interrupt`]: SIGINT/SIGTERM end a run cleanly;
 //! - [`system`]: the co-simulation algorithm (one FMU or several, Gauss–Seidel in list order);
 //! - [`csv`]: the result and input tables;
 //! - [`ssp`]: writing and reading SSP 1.0 archives (a system of FMUs).
@@ -11,9 +13,11 @@
 //! Only the CLI and the tests use it: the FMU binary (the cdylib) exports the FMI functions and
 //! nothing of this module.
 
+mod binary;
 pub mod csv;
 pub mod description;
 pub mod fmu;
+pub mod interrupt;
 mod progress;
 pub mod ssp;
 pub mod system;

@@ -459,6 +459,9 @@ fn run(
             break;
         };
         let h = next - t;
+        if let Some((_, signal)) = super::interrupt::received() {
+            return Err(fail(format!("interrupted by {signal} at t = {t}"), table));
+        }
         for k in 0..instances.len() {
             if let Err(e) = set_inputs(&instances, k, t) {
                 return Err(fail(e, table));
