@@ -140,6 +140,15 @@ rows.append(("6. peak heap, finite horizon = run length, h_riccati = 1 ms",
              "—", " / ".join(f"{p:.1f}" for p in per_point) + " B per table point",
              "∝ horizon/h_riccati", yes(proportional)))
 
+# Row 7.
+if "row7_cli_ns" in python:
+    steps = python["row7_steps"]
+    ours, peer = python["row7_cli_ns"] / steps, python["row7_fmpy_ns"] / steps
+    rows.append((f"7. `simulate`, 100 s at 1 ms, every output ({python['row7_columns'] - 1}) "
+                 "written as CSV (per step; process start and unzipping included)", t(ours),
+                 f"fmpy simulate_fmu + write_csv: {t(peer)}", f"{peer / ours:.0f}x faster",
+                 "< 1 µs/step", yes(ours < 1e3)))
+
 cpu = "unknown"
 cores = "?"
 try:

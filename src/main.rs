@@ -386,24 +386,74 @@ struct SimulateArgs {
     connect: Vec<String>,
 }
 
-fn write_result(table: &master::Table, output: Option<&Path>) -> Result<(), String> {
-    let csv = table.to_csv();
-    match output {
-        Some(path) => {
-            std::fs::write(path, csv).map_err(|e| format!("cannot write {}: {e}", path.display()))
+/// Runs what the arguments name, streaming its rows into `sink`.
+fn run_simulation(
+    args: &SimulateArgs,
+    options: &Options,
+    sink: &mut dyn master::RowSink,
+) -> Result<(), String> {
+    match (&args.system, args.fmus.as_slice()) {
+        (Some(name), []) => {
+            if name != "pendulum-lqr" {
+                return Err(format!(
+                    "unknown system \"{name}\" (the built-in one is pendulum-lqr)"
+                ));
+            }
+            if !args.connect.is_empty() {
+                return Err("--system takes no --connect (its connections are built in)".into());
+            }
+            master::simulate_system_to(&System::pendulum_lqr(&args.fmu_dir), options, sink)
         }
-        None => {
-            use std::io::Write;
-            std::io::stdout()
-                .lock()
-                .write_all(csv.as_bytes())
-                .map_err(|e| format!("cannot write to stdout: {e}"))
+        (Some(_), _) => Err("--system takes no FMU files".into()),
+        (None, []) => Err("give an FMU file (or --system pendulum-lqr)".into()),
+        (None, [one]) if args.connect.is_empty() && one.ends_with(".ssp") => {
+            master::ssp::simulate_ssp_to(Path::new(one), options, sink)
+        }
+        (None, [one]) if args.connect.is_empty() && !one.contains('=') => {
+            master::simulate_fmu_to(Path::new(one), options, sink)
+        }
+        (None, many) => {
+            let connections = args
+                .connect
+                .iter()
+                .map(|c| Connection::parse(c))
+                .collect::<Result<Vec<_>, _>>()?;
+            let system = System {
+                components: many.iter().map(|a| component(a)).collect(),
+                connections,
+            };
+            master::simulate_system_to(&system, options, sink)
         }
     }
 }
 
+/// The CSV writer of `simulate`: to the file `output` (opened at the first row) or stdout.
+fn csv_writer(output: Option<&Path>) -> master::CsvWriter<Box<dyn std::io::Write>> {
+    use std::io::BufWriter;
+    const BUFFER: usize = 1 << 16;
+    match output {
+        Some(path) => {
+            let (path, what) = (path.to_path_buf(), path.display().to_string());
+            master::CsvWriter::new(
+                move || {
+                    let file = std::fs::File::create(&path)?;
+                    Ok(Box::new(BufWriter::with_capacity(BUFFER, file)) as Box<dyn std::io::Write>)
+                },
+                &what,
+            )
+        }
+        None => master::CsvWriter::new(
+            || {
+                let out = std::io::stdout().lock();
+                Ok(Box::new(BufWriter::with_capacity(BUFFER, out)) as Box<dyn std::io::Write>)
+            },
+            "stdout",
+        ),
+    }
+}
+
 fn simulate(args: SimulateArgs) -> Result<(), String> {
-    let mut options = args.options;
+    let mut options = args.options.clone();
     for s in &args.set {
         let (name, value) = s
             .split_once('=')
@@ -416,55 +466,22 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
         options.input = Some(InputTable::read(path)?);
     }
     options.progress = std::io::stderr().is_terminal();
-    let result = match (&args.system, args.fmus.as_slice()) {
-        (Some(name), []) => {
-            if name != "pendulum-lqr" {
-                return Err(format!(
-                    "unknown system \"{name}\" (the built-in one is pendulum-lqr)"
-                ));
-            }
-            if !args.connect.is_empty() {
-                return Err("--system takes no --connect (its connections are built in)".into());
-            }
-            master::simulate_system(&System::pendulum_lqr(&args.fmu_dir), &options)
-        }
-        (Some(_), _) => return Err("--system takes no FMU files".into()),
-        (None, []) => return Err("give an FMU file (or --system pendulum-lqr)".into()),
-        (None, [one]) if args.connect.is_empty() && one.ends_with(".ssp") => {
-            master::ssp::simulate_ssp(Path::new(one), &options)
-        }
-        (None, [one]) if args.connect.is_empty() && !one.contains('=') => {
-            master::simulate_fmu(Path::new(one), &options)
-        }
-        (None, many) => {
-            let connections = args
-                .connect
-                .iter()
-                .map(|c| Connection::parse(c))
-                .collect::<Result<Vec<_>, _>>()?;
-            let system = System {
-                components: many.iter().map(|a| component(a)).collect(),
-                connections,
-            };
-            master::simulate_system(&system, &options)
-        }
-    };
+    let mut csv = csv_writer(args.output.as_deref());
+    let result = run_simulation(&args, &options, &mut csv).and(csv.flush());
     match result {
-        Ok(table) => write_result(&table, args.output.as_deref()),
-        Err(failure) => {
-            if let Some(partial) = &failure.partial {
-                if let Some(path) = &args.output {
-                    write_result(partial, Some(path))?;
-                    return Err(format!(
-                        "{} (the result up to there is in {})",
-                        failure.message,
-                        path.display()
-                    ));
-                }
-                write_result(partial, None)?;
+        // `simulate ... | head`: the reader has what it wanted; that ends the run, quietly.
+        Err(_) if csv.reader_gone() => Ok(()),
+        Err(message) if csv.rows() > 0 => {
+            let _ = csv.flush();
+            match &args.output {
+                Some(path) => Err(format!(
+                    "{message} (the result up to there is in {})",
+                    path.display()
+                )),
+                None => Err(message),
             }
-            Err(failure.message)
         }
+        other => other,
     }
 }
 

@@ -541,15 +541,18 @@ fn sigterm_ends_a_run_cleanly_with_the_rows_so_far() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("spawn");
-    // Wait until the FMU is unpacked, let it run a little, then SIGTERM.
+    // The rows are streamed: they appear in the file while the run goes on (which would take
+    // hours); once there are some, SIGTERM.
+    let rows_so_far =
+        || std::fs::read(&csv).map_or(0, |b| b.iter().filter(|&&c| c == b'\n').count());
     for _ in 0..3000 {
-        if !entries(&tmp).is_empty() {
+        if rows_so_far() > 10_000 {
             break;
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    assert!(!entries(&tmp).is_empty(), "the run did not start");
-    std::thread::sleep(std::time::Duration::from_millis(300));
+    assert!(rows_so_far() > 10_000, "no rows written while running");
+    assert!(!entries(&tmp).is_empty(), "the run is still going");
     let killed = Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
         .status()
@@ -569,13 +572,40 @@ fn sigterm_ends_a_run_cleanly_with_the_rows_so_far() {
     );
     let text = std::fs::read_to_string(&csv).expect("the rows so far");
     let rows: Vec<&str> = text.lines().collect();
-    assert!(rows.len() > 1000, "{} rows", rows.len());
+    assert!(rows.len() > 10_000, "{} rows", rows.len());
     let last = rows[rows.len() - 1];
     assert_eq!(
         last.split(',').count(),
         rows[0].split(',').count(),
         "the last row is whole: {last}"
     );
+}
+
+#[test]
+fn cli_ends_quietly_when_its_reader_goes_away() {
+    // `simulate ... | head -1`: the reader takes the header and closes the pipe.
+    let path = fmu("InvertedPendulumLqr");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pendulum-fmu"))
+        .args([
+            "simulate",
+            path.to_str().expect("utf-8"),
+            "--stop-time",
+            "100",
+        ])
+        .args(["--step", "0.001"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    let mut stdout = std::io::BufReader::new(child.stdout.take().expect("stdout"));
+    let mut header = String::new();
+    std::io::BufRead::read_line(&mut stdout, &mut header).expect("read");
+    assert!(header.starts_with("\"time\","), "{header}");
+    drop(stdout);
+    let out = child.wait_with_output().expect("wait");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert_eq!(stderr, "", "nothing to say");
 }
 
 #[test]

@@ -1,4 +1,4 @@
-"""Python side of BENCHMARKS.md (rows 3 and 4(b)); writes target/bench-results/python.json.
+"""Python side of BENCHMARKS.md (rows 3, 4(b) and 7); writes target/bench-results/python.json.
 
 Times are the CPU time of this thread (time.thread_time_ns), the same clock as the Rust benches
 (the machine is shared; CPU time is not inflated by other processes), median of the repeats.
@@ -6,11 +6,15 @@ Times are the CPU time of this thread (time.thread_time_ns), the same clock as t
 Row 3: the paper author's method (paper_method.py) and scipy's solve_ivp on example 4.
 Row 4(b): fmpy's simulate_fmu, 10 s at a 1 ms communication step (output every step), of our
 InvertedPendulumLqr.fmu and of the pythonfmu-exported InvertedPendulumLqrPy.fmu.
+Row 7: `pendulum-fmu simulate` against fmpy's simulate_fmu + write_csv, 100 s at 1 ms, every
+output written (the CLI is target/release/pendulum-fmu, which benches/run.sh builds).
 
 Usage: bench.py OUR_FMU PYTHONFMU_FMU OUT_JSON [--quick]
 """
 import json
+import resource
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -49,6 +53,43 @@ def scipy_example_4(dt):
                     t_eval=t_eval, rtol=1e-8, atol=1e-10)
     assert sol.success, sol.message
     return sol.y[:, -1]
+
+
+def child_cpu_ns():
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return int((usage.ru_utime + usage.ru_stime) * 1e9)
+
+
+def row7(our_fmu, scratch, repeats, stop=100.0):
+    """`pendulum-fmu simulate` (a child process: its CPU time, start-up and unzipping included)
+    and fmpy's simulate_fmu + write_csv (this thread's CPU time), 100 s of InvertedPendulumLqr at
+    1 ms, every output written as CSV, example 4 from its defaults."""
+    from fmpy import simulate_fmu
+    from fmpy.util import write_csv
+
+    cli = Path(__file__).resolve().parents[2] / "target" / "release" / "pendulum-fmu"
+    ours_csv, fmpy_csv = scratch / "row7_ours.csv", scratch / "row7_fmpy.csv"
+    steps = round(stop / 1e-3)
+    ours = []
+    for _ in range(repeats):
+        before = child_cpu_ns()
+        subprocess.run([str(cli), "simulate", our_fmu, "--stop-time", str(stop), "--step", "0.001",
+                        "--output", str(ours_csv)], check=True)
+        ours.append(child_cpu_ns() - before)
+
+    def fmpy_run():
+        result = simulate_fmu(our_fmu, stop_time=stop, step_size=1e-3, output_interval=1e-3)
+        write_csv(str(fmpy_csv), result)
+        return result
+
+    ns, result = cpu_median(fmpy_run, repeats)
+    ours_rows = sum(1 for _ in ours_csv.open()) - 1
+    assert ours_rows == len(result) == steps + 1, (ours_rows, len(result))
+    columns = len(result.dtype.names)
+    print(f"row 7 simulate: {statistics.median(ours) / steps:.0f} ns/step; "
+          f"fmpy: {ns / steps:.0f} ns/step ({columns} columns)")
+    return {"row7_cli_ns": statistics.median(ours), "row7_fmpy_ns": ns, "row7_steps": steps,
+            "row7_columns": columns}
 
 
 def main():
@@ -97,6 +138,10 @@ def main():
         results[f"row4_fmpy_{name}"] = ns
         results[f"row4_fmpy_{name}_final"] = [float(result[-1][k]) for k in ("x", "theta")]
         print(f"row 4 fmpy simulate_fmu {name}: {ns / 1e6:.1f} ms, final {result[-1]}")
+
+    # Row 7: the simulate command against fmpy, both writing every output as CSV.
+    if not quick:
+        results.update(row7(our_fmu, Path(out).parent, repeats))
 
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     Path(out).write_text(json.dumps(results, indent=1))

@@ -5,7 +5,7 @@
 //! Input tables are read in the same format: the first column is time (non-decreasing; a time
 //! given twice is a discontinuity), the other columns are named after input variables.
 
-use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::Path;
 
 /// A result: the column names (without `time`) and one row per communication point.
@@ -42,27 +42,151 @@ impl Table {
 
     /// The CSV text.
     pub fn to_csv(&self) -> String {
-        let mut out = String::new();
-        out.push_str(&quote("time"));
-        for name in &self.names {
-            out.push(',');
-            out.push_str(&quote(name));
-        }
-        out.push('\n');
+        let mut out = Vec::new();
+        header_line(&mut out, &self.names);
         for (t, row) in self.times.iter().zip(&self.rows) {
-            out.push_str(&number(*t));
-            for (j, v) in row.iter().enumerate() {
-                out.push(',');
-                if self.real.get(j).copied().unwrap_or(true) {
-                    out.push_str(&number(*v));
-                } else {
-                    let _ = write!(out, "{}", *v as i64);
-                }
-            }
-            out.push('\n');
+            row_line(&mut out, *t, row, &self.real);
         }
-        out
+        ascii(out)
     }
+}
+
+/// Where a run puts its rows as it computes them: a [`Table`] in memory, or a [`CsvWriter`]
+/// that streams them out.
+pub trait RowSink {
+    /// Before the first row: the column names (without `time`) and, per column, whether it is
+    /// Real.
+    fn columns(&mut self, names: Vec<String>, real: Vec<bool>) -> Result<(), String>;
+    /// One communication point.
+    fn row(&mut self, time: f64, values: &[f64]) -> Result<(), String>;
+}
+
+impl RowSink for Table {
+    fn columns(&mut self, names: Vec<String>, real: Vec<bool>) -> Result<(), String> {
+        (self.names, self.real) = (names, real);
+        Ok(())
+    }
+
+    fn row(&mut self, time: f64, values: &[f64]) -> Result<(), String> {
+        self.push(time, values.to_vec());
+        Ok(())
+    }
+}
+
+/// Streams the CSV of a run as its rows come (constant memory; a run cut short leaves the rows
+/// so far). A reader that goes away (`simulate ... | head`) is not an error of the run:
+/// [`CsvWriter::reader_gone`] tells it apart.
+///
+/// The output is opened at the first row, so a run refused before it computes anything (a bad
+/// start value, an FMU that does not initialize) leaves an existing file as it was.
+pub struct CsvWriter<W: std::io::Write> {
+    out: Option<W>,
+    open: Box<dyn FnMut() -> std::io::Result<W>>,
+    /// What `out` is, for messages ("stdout", a path).
+    what: String,
+    real: Vec<bool>,
+    /// The line being written; the header waits here for the first row.
+    line: Vec<u8>,
+    rows: u64,
+    reader_gone: bool,
+}
+
+impl<W: std::io::Write> CsvWriter<W> {
+    /// `open` gives the output, which should be buffered (a `BufWriter`): a row is one small
+    /// write.
+    pub fn new(open: impl FnMut() -> std::io::Result<W> + 'static, what: &str) -> CsvWriter<W> {
+        CsvWriter {
+            out: None,
+            open: Box::new(open),
+            what: what.to_string(),
+            real: Vec::new(),
+            line: Vec::new(),
+            rows: 0,
+            reader_gone: false,
+        }
+    }
+
+    /// True once a write failed because the reading end of a pipe was closed.
+    pub fn reader_gone(&self) -> bool {
+        self.reader_gone
+    }
+
+    /// The rows written so far.
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    /// Writes out what is buffered.
+    pub fn flush(&mut self) -> Result<(), String> {
+        let result = self.out.as_mut().map_or(Ok(()), |out| out.flush());
+        self.check(result)
+    }
+
+    fn write_line(&mut self) -> Result<(), String> {
+        let result = match &mut self.out {
+            Some(out) => out.write_all(&self.line),
+            None => (self.open)()
+                .map_err(|e| std::io::Error::new(e.kind(), format!("cannot open it: {e}")))
+                .and_then(|out| self.out.insert(out).write_all(&self.line)),
+        };
+        self.line.clear();
+        self.check(result)
+    }
+
+    fn check(&mut self, result: std::io::Result<()>) -> Result<(), String> {
+        result.map_err(|e| {
+            if e.kind() == std::io::ErrorKind::BrokenPipe {
+                self.reader_gone = true;
+                format!("the reader of {} went away", self.what)
+            } else {
+                format!("cannot write to {}: {e}", self.what)
+            }
+        })
+    }
+}
+
+impl<W: std::io::Write> RowSink for CsvWriter<W> {
+    fn columns(&mut self, names: Vec<String>, real: Vec<bool>) -> Result<(), String> {
+        header_line(&mut self.line, &names);
+        self.real = real;
+        Ok(())
+    }
+
+    fn row(&mut self, time: f64, values: &[f64]) -> Result<(), String> {
+        row_line(&mut self.line, time, values, &self.real);
+        self.rows += 1;
+        self.write_line()
+    }
+}
+
+/// Appends the header line: `"time"` and the quoted names.
+fn header_line(out: &mut Vec<u8>, names: &[String]) {
+    out.extend_from_slice(quote("time").as_bytes());
+    for name in names {
+        out.push(b',');
+        out.extend_from_slice(quote(name).as_bytes());
+    }
+    out.push(b'\n');
+}
+
+/// Appends one row: the time and the values (Real columns exactly, the others as integers).
+fn row_line(out: &mut Vec<u8>, time: f64, values: &[f64], real: &[bool]) {
+    push_number(out, time);
+    for (j, v) in values.iter().enumerate() {
+        out.push(b',');
+        if real.get(j).copied().unwrap_or(true) {
+            push_number(out, *v);
+        } else {
+            let _ = write!(out, "{}", *v as i64);
+        }
+    }
+    out.push(b'\n');
+}
+
+/// The text of what `header_line`, `row_line` and `push_number` wrote (UTF-8: names are
+/// copied from Strings, the rest is ASCII).
+fn ascii(bytes: Vec<u8>) -> String {
+    String::from_utf8(bytes).unwrap_or_else(|e| String::from_utf8_lossy(e.as_bytes()).into_owned())
 }
 
 /// A name in double quotes, inner quotes doubled (RFC 4180).
@@ -72,12 +196,27 @@ pub fn quote(name: &str) -> String {
 
 /// `v` so that it reads back exactly: plain decimal for moderate magnitudes, else exponent form.
 pub fn number(v: f64) -> String {
-    let a = v.abs();
-    if v == 0.0 || (1e-5..1e16).contains(&a) || !v.is_finite() {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
+    let mut out = Vec::new();
+    push_number(&mut out, v);
+    ascii(out)
+}
+
+/// Appends [`number`]`(v)`: Rust's `{v}` for moderate magnitudes, else `{v:e}`.
+///
+/// Why not `write!`: formatting the numbers was most of `simulate`'s own cost (core's Grisu
+/// with its Dragon fallback, through `fmt`). `ryu` finds the same shortest round-trip digits
+/// several times faster and lays them out as core does (decimal in the same range
+/// 1e-5 <= |v| < 1e16, exponent form `1.5e-7` outside) but for a `.0` after whole numbers. A test
+/// compares the two on a million random numbers: they differ only where two shortest strings
+/// are equally close (ryu rounds the tie to even, core up), and both read back exactly.
+fn push_number(out: &mut Vec<u8>, v: f64) {
+    if v == 0.0 || !v.is_finite() {
+        let _ = write!(out, "{v}");
+        return;
     }
+    let mut buffer = ryu::Buffer::new();
+    let text = buffer.format_finite(v).as_bytes();
+    out.extend_from_slice(text.strip_suffix(b".0").unwrap_or(text));
 }
 
 /// Splits one CSV line into fields (double-quoted fields may contain commas and `""`).
@@ -260,6 +399,72 @@ mod tests {
         assert_eq!(lines[1], "0,0.1,-2.5e-300,3");
         let back: Vec<f64> = lines[2].split(',').map(|f| f.parse().unwrap()).collect();
         assert_eq!(back, vec![0.01, 1e20, 1.0 / 3.0, -4.0]);
+    }
+
+    /// The reference: the layout `number` had with core's formatting.
+    fn with_core_fmt(v: f64) -> String {
+        let a = v.abs();
+        if v == 0.0 || (1e-5..1e16).contains(&a) || !v.is_finite() {
+            format!("{v}")
+        } else {
+            format!("{v:e}")
+        }
+    }
+
+    #[test]
+    fn numbers_are_written_as_core_formats_them() {
+        let mut special = vec![
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            -f64::INFINITY,
+            1.0,
+            -1.0,
+        ];
+        special.extend([
+            0.1,
+            1e-5,
+            9.99e-6,
+            1e16,
+            9.999999999999998e15,
+            1e20,
+            2.5e-300,
+        ]);
+        special.extend([
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::MAX,
+            123456.0,
+            0.000123,
+            1.0 / 3.0,
+        ]);
+        // xorshift64: random bit patterns cover every exponent and mantissa
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let random = (0..1_000_000).map(|_| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            f64::from_bits(state)
+        });
+        // and numbers of the size a simulation writes
+        let moderate = (0..100_000).map(|i| (i as f64 * 0.37).sin() * 10f64.powi(i % 12 - 6));
+        for v in special.into_iter().chain(random).chain(moderate) {
+            let (ours, core) = (number(v), with_core_fmt(v));
+            if ours == core {
+                continue;
+            }
+            // Where two shortest digit strings are equally close (a tie in the last digit),
+            // ryu rounds to even and core rounds up: both read back exactly.
+            let back: f64 = ours.parse().expect("a number");
+            assert_eq!(back.to_bits(), v.to_bits(), "{ours} does not read back");
+            let mantissa_end = |s: &str| s.find('e').unwrap_or(s.len()) - 1;
+            let (a, b) = (mantissa_end(&ours), mantissa_end(&core));
+            assert!(
+                a == b && ours[..a] == core[..b] && ours[a + 1..] == core[b + 1..],
+                "{ours} vs {core}"
+            );
+        }
     }
 
     #[test]

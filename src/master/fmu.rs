@@ -831,74 +831,96 @@ impl<'a> Instance<'a> {
 
     /// Reads Real, Integer and Boolean variables (by value reference, grouped by type) as numbers.
     pub fn get_numbers(&self, variables: &[&Variable], out: &mut Vec<f64>) -> Result<(), String> {
+        self.read(&mut Reading::new(variables), out)
+    }
+
+    /// Reads the variables of `reading` as numbers into `out` (Boolean: 0 or 1), without
+    /// allocating once `out` has their number of elements.
+    pub fn read(&self, reading: &mut Reading, out: &mut Vec<f64>) -> Result<(), String> {
         out.clear();
-        out.resize(variables.len(), f64::NAN);
-        for kind in [VarType::Real, VarType::Integer, VarType::Boolean] {
-            let (indices, vrs): (Vec<usize>, Vec<u32>) = variables
-                .iter()
-                .enumerate()
-                .filter(|(_, v)| match kind {
-                    VarType::Integer => {
-                        matches!(v.var_type, VarType::Integer | VarType::Enumeration)
-                    }
-                    k => v.var_type == k,
-                })
-                .map(|(i, v)| (i, v.value_reference))
-                .unzip();
-            if vrs.is_empty() {
+        out.resize(reading.len, f64::NAN);
+        let missing = |f: &str| format!("{}: the FMU does not export {f}", self.name);
+        let [real, integer, boolean] = &reading.groups;
+        if !real.1.is_empty() {
+            let values = &mut reading.reals;
+            // SAFETY: live instance; `real.1` and `values` have the same length.
+            let s = unsafe {
+                (self.fmu.api.get_real)(
+                    self.component,
+                    real.1.as_ptr(),
+                    real.1.len(),
+                    values.as_mut_ptr(),
+                )
+            };
+            self.check("fmi2GetReal", s)?;
+            for (i, v) in real.0.iter().zip(values.iter()) {
+                out[*i] = *v;
+            }
+        }
+        for (group, call, get) in [
+            (integer, "fmi2GetInteger", self.fmu.api.get_integer),
+            (boolean, "fmi2GetBoolean", self.fmu.api.get_boolean),
+        ] {
+            if group.1.is_empty() {
                 continue;
             }
-            let missing = |f: &str| format!("{}: the FMU does not export {f}", self.name);
-            match kind {
-                VarType::Real => {
-                    let mut values = vec![0.0; vrs.len()];
-                    // SAFETY: live instance; `vrs` and `values` have `vrs.len()` elements.
-                    let s = unsafe {
-                        (self.fmu.api.get_real)(
-                            self.component,
-                            vrs.as_ptr(),
-                            vrs.len(),
-                            values.as_mut_ptr(),
-                        )
-                    };
-                    self.check("fmi2GetReal", s)?;
-                    for (i, v) in indices.iter().zip(values) {
-                        out[*i] = v;
-                    }
-                }
-                VarType::Integer => {
-                    let f = self
-                        .fmu
-                        .api
-                        .get_integer
-                        .ok_or_else(|| missing("fmi2GetInteger"))?;
-                    let mut values = vec![0 as fmi2Integer; vrs.len()];
-                    // SAFETY: live instance; `vrs` and `values` have `vrs.len()` elements.
-                    let s =
-                        unsafe { f(self.component, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) };
-                    self.check("fmi2GetInteger", s)?;
-                    for (i, v) in indices.iter().zip(values) {
-                        out[*i] = f64::from(v);
-                    }
-                }
-                _ => {
-                    let f = self
-                        .fmu
-                        .api
-                        .get_boolean
-                        .ok_or_else(|| missing("fmi2GetBoolean"))?;
-                    let mut values = vec![fmi2False; vrs.len()];
-                    // SAFETY: live instance; `vrs` and `values` have `vrs.len()` elements.
-                    let s =
-                        unsafe { f(self.component, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) };
-                    self.check("fmi2GetBoolean", s)?;
-                    for (i, v) in indices.iter().zip(values) {
-                        out[*i] = if v != fmi2False { 1.0 } else { 0.0 };
-                    }
-                }
+            let f = get.ok_or_else(|| missing(call))?;
+            let values = &mut reading.integers;
+            // SAFETY: live instance; `group.1` and `values` have the same length, and
+            // fmi2Integer and fmi2Boolean are both C ints (fmi2TypesPlatform.h).
+            let s = unsafe {
+                f(
+                    self.component,
+                    group.1.as_ptr(),
+                    group.1.len(),
+                    values.as_mut_ptr(),
+                )
+            };
+            self.check(call, s)?;
+            let boolean = call == "fmi2GetBoolean";
+            for (i, v) in group.0.iter().zip(values.iter()) {
+                out[*i] = match (boolean, *v) {
+                    (false, v) => f64::from(v),
+                    (true, fmi2False) => 0.0,
+                    (true, _) => 1.0,
+                };
             }
         }
         Ok(())
+    }
+}
+
+/// Variables to read together, grouped by FMI type once (positions in the list and value
+/// references): a run reads the same ones at every communication point.
+pub struct Reading {
+    len: usize,
+    /// Real, Integer (and Enumeration), Boolean.
+    groups: [(Vec<usize>, Vec<u32>); 3],
+    reals: Vec<fmi2Real>,
+    integers: Vec<fmi2Integer>,
+}
+
+impl Reading {
+    /// The reading of `variables` (String variables are not read: their place stays NaN).
+    pub fn new(variables: &[&Variable]) -> Reading {
+        let mut groups: [(Vec<usize>, Vec<u32>); 3] = Default::default();
+        for (i, v) in variables.iter().enumerate() {
+            let k = match v.var_type {
+                VarType::Real => 0,
+                VarType::Integer | VarType::Enumeration => 1,
+                VarType::Boolean => 2,
+                VarType::String => continue,
+            };
+            groups[k].0.push(i);
+            groups[k].1.push(v.value_reference);
+        }
+        let integers = groups[1].1.len().max(groups[2].1.len());
+        Reading {
+            len: variables.len(),
+            reals: vec![0.0; groups[0].1.len()],
+            integers: vec![0; integers],
+            groups,
+        }
     }
 }
 

@@ -22,9 +22,10 @@ mod progress;
 pub mod ssp;
 pub mod system;
 
-pub use csv::{InputTable, Table};
+pub use csv::{CsvWriter, InputTable, RowSink, Table};
 pub use description::{ModelDescription, VarType, Variable};
 pub use fmu::Fmu;
 pub use system::{
-    simulate_fmu, simulate_loaded, simulate_system, Component, Connection, Failure, Options, System,
+    simulate_fmu, simulate_fmu_to, simulate_loaded, simulate_system, simulate_system_to, Component,
+    Connection, Failure, Options, System,
 };

@@ -9,10 +9,13 @@
 //! system-level connectors, external parameter files and parameter mappings. The components are
 //! stepped in document order (Gauss–Seidel, see [`super::system`]).
 
+use super::csv::RowSink;
 use super::csv::Table;
 use super::description::{ModelDescription, VarType};
 use super::fmu::TempDir;
-use super::system::{simulate_system, Component, Connection, Failure, Options, System};
+use super::system::{
+    in_table, simulate_system_to, Component, Connection, Failure, Options, System,
+};
 use quick_xml::events::Event;
 use quick_xml::Reader;
 use std::fmt::Write as _;
@@ -464,13 +467,22 @@ impl Ssp {
 /// DefaultExperiment unless `options` gives the times; the step from `options` or the first
 /// component's DefaultExperiment.
 pub fn simulate_ssp(path: &Path, options: &Options) -> Result<Table, Failure> {
+    in_table(|table| simulate_ssp_to(path, options, table))
+}
+
+/// [`simulate_ssp`], each row handed to `sink` as it is computed.
+pub fn simulate_ssp_to(
+    path: &Path,
+    options: &Options,
+    sink: &mut dyn RowSink,
+) -> Result<(), String> {
     let ssp = Ssp::read(path)?;
     let mut o = options.clone();
     o.start_values = ssp.start_values.clone();
     o.start_values.extend(options.start_values.iter().cloned());
     o.start_time = options.start_time.or(ssp.start_time);
     o.stop_time = options.stop_time.or(ssp.stop_time);
-    simulate_system(&ssp.system, &o)
+    simulate_system_to(&ssp.system, &o, sink)
 }
 
 #[cfg(test)]

@@ -11,9 +11,9 @@
 //! end at the stop time when the FMUs accept variable steps, as `fmpy.simulate_fmu` does, so the
 //! two give the same calls and the same numbers.
 
-use super::csv::{isclose, InputTable, Table};
+use super::csv::{isclose, InputTable, RowSink, Table};
 use super::description::{VarType, Variable};
-use super::fmu::{call_error, Fmu, Instance, Status, Value};
+use super::fmu::{call_error, Fmu, Instance, Reading, Status, Value};
 use super::progress::Progress;
 use std::path::PathBuf;
 
@@ -132,9 +132,33 @@ impl From<String> for Failure {
 
 /// Runs one FMU (column names are the variable names).
 pub fn simulate_fmu(path: &std::path::Path, options: &Options) -> Result<Table, Failure> {
+    in_table(|table| simulate_fmu_to(path, options, table))
+}
+
+/// [`simulate_fmu`], each row handed to `sink` as it is computed.
+pub fn simulate_fmu_to(
+    path: &std::path::Path,
+    options: &Options,
+    sink: &mut dyn RowSink,
+) -> Result<(), String> {
     let fmu = Fmu::load(path)?;
     let name = fmu.description.model_identifier.clone();
-    run(&[(name, &fmu)], &[], options, false)
+    run(&[(name, &fmu)], &[], options, false, sink)
+}
+
+/// The result of a run into a [`Table`]; on failure, the rows so far (if any) are its partial
+/// result.
+pub(crate) fn in_table(
+    run: impl FnOnce(&mut Table) -> Result<(), String>,
+) -> Result<Table, Failure> {
+    let mut table = Table::default();
+    match run(&mut table) {
+        Ok(()) => Ok(table),
+        Err(message) => Err(Failure {
+            message,
+            partial: (!table.times.is_empty()).then_some(table),
+        }),
+    }
 }
 
 /// Runs FMUs that are loaded already (a sweep runs thousands of simulations of one binary, and
@@ -147,13 +171,22 @@ pub fn simulate_loaded(
     if fmus.is_empty() {
         return Err("no FMU to simulate".to_string().into());
     }
-    run(fmus, connections, options, fmus.len() > 1)
+    in_table(|table| run(fmus, connections, options, fmus.len() > 1, table))
 }
 
 /// Runs a system (column names are `instance.variable`).
 pub fn simulate_system(system: &System, options: &Options) -> Result<Table, Failure> {
+    in_table(|table| simulate_system_to(system, options, table))
+}
+
+/// [`simulate_system`], each row handed to `sink` as it is computed.
+pub fn simulate_system_to(
+    system: &System,
+    options: &Options,
+    sink: &mut dyn RowSink,
+) -> Result<(), String> {
     if system.components.is_empty() {
-        return Err("the system has no FMU".to_string().into());
+        return Err("the system has no FMU".to_string());
     }
     let mut fmus = Vec::new();
     for (i, c) in system.components.iter().enumerate() {
@@ -161,11 +194,10 @@ pub fn simulate_system(system: &System, options: &Options) -> Result<Table, Fail
             return Err(format!(
                 "instance name \"{}\" must be non-empty and without '.'",
                 c.name
-            )
-            .into());
+            ));
         }
         if system.components[..i].iter().any(|o| o.name == c.name) {
-            return Err(format!("two FMUs are named \"{}\"", c.name).into());
+            return Err(format!("two FMUs are named \"{}\"", c.name));
         }
         fmus.push(Fmu::load(&c.path)?);
     }
@@ -175,7 +207,7 @@ pub fn simulate_system(system: &System, options: &Options) -> Result<Table, Fail
         .zip(&fmus)
         .map(|(c, f)| (c.name.clone(), f))
         .collect();
-    run(&named, &system.connections, options, true)
+    run(&named, &system.connections, options, true, sink)
 }
 
 /// A resolved connection: source (instance index, variable), destination variable.
@@ -207,7 +239,8 @@ fn run(
     connections: &[Connection],
     options: &Options,
     qualified: bool,
-) -> Result<Table, Failure> {
+    sink: &mut dyn RowSink,
+) -> Result<(), String> {
     let first = &fmus[0].1.description;
     let de = first.default_experiment;
     let start = options.start_time.or(de.start_time).unwrap_or(0.0);
@@ -219,11 +252,10 @@ fn run(
     if !start.is_finite() || !stop.is_finite() || stop <= start {
         return Err(format!(
             "the stop time ({stop}) must be finite and after the start time ({start})"
-        )
-        .into());
+        ));
     }
     if !(step.is_finite() && step > 0.0) {
-        return Err(format!("the communication step ({step}) must be positive").into());
+        return Err(format!("the communication step ({step}) must be positive"));
     }
     let variable_steps = fmus
         .iter()
@@ -271,25 +303,22 @@ fn run(
             return Err(format!(
                 "connection {}.{} -> {}.{}: the source is not an output of {} (causality {})",
                 c.from.0, c.from.1, c.to.0, c.to.1, c.from.0, from_var.causality
-            )
-            .into());
+            ));
         }
         if to_var.causality != "input" {
             return Err(format!(
                 "connection {}.{} -> {}.{}: the destination is not an input (causality {})",
                 c.from.0, c.from.1, c.to.0, c.to.1, to_var.causality
-            )
-            .into());
+            ));
         }
         if from_var.var_type == VarType::String || to_var.var_type == VarType::String {
             return Err(format!(
                 "connection {}.{} -> {}.{}: String connections are not supported",
                 c.from.0, c.from.1, c.to.0, c.to.1
-            )
-            .into());
+            ));
         }
         if wires[to].iter().any(|w| w.to_var.name == to_var.name) {
-            return Err(format!("{}.{} is connected twice", c.to.0, c.to.1).into());
+            return Err(format!("{}.{} is connected twice", c.to.0, c.to.1));
         }
         wires[to].push(Wire {
             from,
@@ -307,16 +336,17 @@ fn run(
                 return Err(format!(
                     "input column \"{name}\": the variable is not an input (causality {})",
                     variable.causality
-                )
-                .into());
+                ));
             }
             if variable.var_type == VarType::String {
-                return Err(
-                    format!("input column \"{name}\": String inputs are not supported").into(),
-                );
+                return Err(format!(
+                    "input column \"{name}\": String inputs are not supported"
+                ));
             }
             if wires[k].iter().any(|w| w.to_var.name == variable.name) {
-                return Err(format!("input column \"{name}\": the input is also connected").into());
+                return Err(format!(
+                    "input column \"{name}\": the input is also connected"
+                ));
             }
             table_inputs[k].push(TableInput {
                 column,
@@ -335,15 +365,13 @@ fn run(
             return Err(format!(
                 "--set {name}: {} is the independent variable (causality independent), the simulation time: it cannot be set; use --start-time",
                 variable.name
-            )
-            .into());
+            ));
         }
         if variable.variability == "constant" {
             return Err(format!(
                 "--set {name}: the variable cannot be set (causality {}, variability {})",
                 variable.causality, variable.variability
-            )
-            .into());
+            ));
         }
         start_values.push((k, variable, Value::parse(variable, text)?));
     }
@@ -356,13 +384,12 @@ fn run(
             for name in names {
                 let (k, v) = resolve(name).map_err(|e| format!("output variable: {e}"))?;
                 if v.var_type == VarType::String {
-                    return Err(format!("output variable {name}: String is not recorded").into());
+                    return Err(format!("output variable {name}: String is not recorded"));
                 }
                 if v.causality == "independent" {
                     return Err(format!(
                         "output variable {name}: the independent variable (the time) is not recorded as a column: the first column \"time\" is it"
-                    )
-                    .into());
+                    ));
                 }
                 order.push((k, recorded[k].len()));
                 recorded[k].push(v);
@@ -393,7 +420,7 @@ fn run(
         .iter()
         .map(|&(k, i)| recorded[k][i].var_type == VarType::Real)
         .collect();
-    let mut table = Table::new(names, real);
+    sink.columns(names, real)?;
 
     // Instantiate.
     let mut instances = Vec::new();
@@ -401,13 +428,20 @@ fn run(
         instances.push(Instance::new(fmu, name)?);
     }
     let mut buffers: Vec<Vec<f64>> = fmus.iter().map(|_| Vec::new()).collect();
+    let mut readings: Vec<Reading> = recorded.iter().map(|r| Reading::new(r)).collect();
+    let mut wire_readings: Vec<Vec<Reading>> = wires
+        .iter()
+        .map(|ws| ws.iter().map(|w| Reading::new(&[w.from_var])).collect())
+        .collect();
     let mut value = Vec::new();
-    let mut record = |table: &mut Table, instances: &[Instance], t: f64| -> Result<(), String> {
+    let mut row = Vec::with_capacity(order.len());
+    let mut record = |sink: &mut dyn RowSink, instances: &[Instance], t: f64| {
         for (k, inst) in instances.iter().enumerate() {
-            inst.get_numbers(&recorded[k], &mut buffers[k])?;
+            inst.read(&mut readings[k], &mut buffers[k])?;
         }
-        table.push(t, order.iter().map(|&(k, i)| buffers[k][i]).collect());
-        Ok(())
+        row.clear();
+        row.extend(order.iter().map(|&(k, i)| buffers[k][i]));
+        sink.row(t, &row)
     };
     // Sets instance k's inputs: from the table at t, then from its connections.
     let mut set_inputs = |instances: &[Instance], k: usize, t: f64| -> Result<(), String> {
@@ -416,8 +450,8 @@ fn run(
                 instances[k].set_number(ti.variable, input.value(ti.column, t, ti.continuous))?;
             }
         }
-        for w in &wires[k] {
-            instances[w.from].get_numbers(&[w.from_var], &mut value)?;
+        for (w, reading) in wires[k].iter().zip(&mut wire_readings[k]) {
+            instances[w.from].read(reading, &mut value)?;
             instances[k].set_number(w.to_var, value[0])?;
         }
         Ok(())
@@ -438,7 +472,7 @@ fn run(
     for inst in &instances {
         inst.exit_initialization_mode()?;
     }
-    record(&mut table, &instances, start)?;
+    record(sink, &instances, start)?;
 
     let mut progress = Progress::new(
         options.progress,
@@ -450,22 +484,16 @@ fn run(
     );
     let mut t = start;
     let mut n: u64 = 0;
-    let fail = |message: String, table: Table| Failure {
-        message,
-        partial: Some(table),
-    };
     while !(t > stop || isclose(t, stop)) {
         let Some(next) = next_point(start, stop, step, n, variable_steps) else {
             break;
         };
         let h = next - t;
         if let Some((_, signal)) = super::interrupt::received() {
-            return Err(fail(format!("interrupted by {signal} at t = {t}"), table));
+            return Err(format!("interrupted by {signal} at t = {t}"));
         }
         for k in 0..instances.len() {
-            if let Err(e) = set_inputs(&instances, k, t) {
-                return Err(fail(e, table));
-            }
+            set_inputs(&instances, k, t)?;
             let inst = &instances[k];
             let (status, log) = inst.do_step(t, h);
             match status {
@@ -487,29 +515,22 @@ fn run(
                         let until = last.unwrap_or(t);
                         if fmus.len() == 1 && until > t && !isclose(until, t) {
                             // The outputs hold the last successful state: record it.
-                            let _ = record(&mut table, &instances, until);
+                            let _ = record(sink, &instances, until);
                         }
-                        return Err(fail(
-                            format!(
-                                "{said}; the FMU terminated the simulation at t = {until} (last successful time); the result ends there"
-                            ),
-                            table,
+                        return Err(format!(
+                            "{said}; the FMU terminated the simulation at t = {until} (last successful time); the result ends there"
                         ));
                     }
-                    return Err(fail(
-                        format!("{said}; the FMU did not terminate, but this master does not retry or shorten steps"),
-                        table,
+                    return Err(format!(
+                        "{said}; the FMU did not terminate, but this master does not retry or shorten steps"
                     ));
                 }
                 _ => {
-                    return Err(fail(
-                        call_error(
-                            &inst.name,
-                            &format!("fmi2DoStep(t = {t}, h = {h})"),
-                            status,
-                            &log,
-                        ),
-                        table,
+                    return Err(call_error(
+                        &inst.name,
+                        &format!("fmi2DoStep(t = {t}, h = {h})"),
+                        status,
+                        &log,
                     ))
                 }
             }
@@ -518,18 +539,14 @@ fn run(
         if isclose(t, start + (n + 1) as f64 * step) {
             n += 1;
         }
-        if let Err(e) = record(&mut table, &instances, t) {
-            return Err(fail(e, table));
-        }
+        record(sink, &instances, t)?;
         progress.update(t);
     }
     progress.finish();
     for inst in &instances {
-        if let Err(e) = inst.terminate() {
-            return Err(fail(e, table));
-        }
+        inst.terminate()?;
     }
-    Ok(table)
+    Ok(())
 }
 
 #[cfg(test)]
