@@ -184,4 +184,4 @@ def test_figures_without_fmus_fails_clearly(tmp_path):
                          capture_output=True, text=True, timeout=60)
     assert run.returncode == 1
     assert run.stderr.startswith("error: ") and "InvertedPendulum" in run.stderr
-    assert not list((tmp_path / "out").glob("*.svg"))
+    assert not (tmp_path / "out").exists(), "nothing written, not even an empty folder"
