@@ -53,3 +53,17 @@ def test_readme_python_example_runs(tmp_path):
         f"the README example exited with {proc.returncode}\n--- code ---\n{code}"
         f"--- stdout ---\n{proc.stdout[-4000:]}\n--- stderr ---\n{proc.stderr[-4000:]}"
     )
+
+
+def test_readme_first_paragraph_names_every_interface_the_fmus_implement(all_fmus):
+    """A reader decides from the first paragraph whether the FMUs fit their tool: it must name
+    each FMI interface the model descriptions declare (read by fmpy, not by our code)."""
+    text = (REPO_ROOT / "README.md").read_text()
+    first = re.split(r"\n\s*\n", text.split("\n", 1)[1].strip(), maxsplit=1)[0]
+    interfaces = {name for fmu in all_fmus.values()
+                  for name, present in (("Co-Simulation", fmu.md.coSimulation),
+                                        ("Model Exchange", fmu.md.modelExchange)) if present}
+    assert interfaces == {"Co-Simulation", "Model Exchange"}, interfaces
+    flat = " ".join(first.split())
+    for name in interfaces:
+        assert name in flat, f"the README's first paragraph does not say {name}:\n{first}"
