@@ -104,6 +104,10 @@ enum Command {
         /// Where the exported FMUs are (run `export` first).
         #[arg(long, default_value = "target/fmu")]
         fmu_dir: PathBuf,
+        /// The README whose generated blocks (`<!-- figures:NAME -->` ... `<!-- /figures:NAME -->`)
+        /// take the numbers of these runs; `none` to leave every README alone.
+        #[arg(long, default_value = "README.md")]
+        readme: PathBuf,
     },
     /// Run many simulations over a grid (or a random sample) of start values and parameters and
     /// classify each run: balanced, fell, diverged. Writes one CSV row per run and an SVG map.
@@ -348,8 +352,9 @@ fn export(out: PathBuf, library: Option<PathBuf>) -> Result<(), String> {
     Ok(())
 }
 
-fn run_figures(out: PathBuf, fmu_dir: PathBuf) -> Result<(), String> {
-    let (written, table) = figures::write_all(&fmu_dir, &out)?;
+fn run_figures(out: PathBuf, fmu_dir: PathBuf, readme: PathBuf) -> Result<(), String> {
+    let readme = (readme.as_os_str() != "none").then_some(readme.as_path());
+    let (written, table) = figures::write_all(&fmu_dir, &out, readme)?;
     for path in written {
         println!("wrote {}", path.display());
     }
@@ -502,7 +507,11 @@ fn main() -> ExitCode {
     master::interrupt::install();
     let result = match cli.command {
         Command::Export { out, library } => export(out, library),
-        Command::Figures { out, fmu_dir } => run_figures(out, fmu_dir),
+        Command::Figures {
+            out,
+            fmu_dir,
+            readme,
+        } => run_figures(out, fmu_dir, readme),
         Command::Simulate {
             fmus,
             set,

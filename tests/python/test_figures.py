@@ -36,7 +36,9 @@ def out(tmp_path_factory):
     if not MASTER.is_file():
         pytest.fail(f"{MASTER} is missing: build it with `cargo build --release`", pytrace=False)
     d = tmp_path_factory.mktemp("figures")
-    run = subprocess.run([str(MASTER), "figures", "--out", str(d), "--fmu-dir", str(FMU_DIR)], cwd=REPO_ROOT,
+    (d / "README.md").write_text((REPO_ROOT / "README.md").read_text())
+    run = subprocess.run([str(MASTER), "figures", "--out", str(d), "--fmu-dir", str(FMU_DIR),
+                          "--readme", str(d / "README.md")], cwd=REPO_ROOT,
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
     assert "| 0.01 |" in run.stdout, "the command prints the error table"
@@ -139,6 +141,22 @@ def test_readme_and_docs_show_the_generated_table(out):
         "docs/ is stale: run `cargo run --release -- figures`"
     assert generated in (REPO_ROOT / "README.md").read_text(), \
         "the README's co-simulation error table differs from what `figures` computes"
+
+
+def test_readme_numbers_are_those_of_a_fresh_run(out):
+    """Every result the README states about our runs sits in a block that `figures` rewrites
+    (`<!-- figures:NAME -->`): a fresh run leaves the committed README as it is."""
+    committed = (REPO_ROOT / "README.md").read_text()
+    assert committed.count("<!-- figures:") == len(FIGURES) + 1, "a block per figure and the table"
+    fresh = (out / "README.md").read_text()
+    assert fresh == committed, "the README's numbers are stale: run `cargo run --release -- figures`"
+
+
+@pytest.mark.parametrize("name", [*sorted(FIGURES), "cosim_error"])
+def test_docs_are_those_of_a_fresh_run(name, out):
+    """The committed figures (their captions state results too) are what `figures` draws now."""
+    assert (REPO_ROOT / "docs" / f"{name}.svg").read_text() == (out / f"{name}.svg").read_text(), \
+        f"docs/{name}.svg is stale: run `cargo run --release -- figures`"
 
 
 def test_readme_shows_every_figure():

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from conftest import FMU_DIR
+from published import published
 
 SSP = FMU_DIR / "InvertedPendulumLqr.ssp"
 STATE = ("x", "x_dot", "theta", "theta_dot")
@@ -37,6 +38,8 @@ def test_fmpy_ssp_runs_our_ssp_to_the_end(fmpy_ssp_run):
     assert np.all(np.isfinite(r["plant.theta"]))
     # Reason 4: 1001 rows, the last one labelled just below 10 s.
     assert len(r) == 1001 and 9.99 < r["time"][-1] < 10.0
+    published("fmpy_ssp_rows", f"   {len(r)} rows from 0 to 10 s at 0.01 s, the last labelled "
+                               f"{float(r['time'][-1])!r}.")
 
 
 def test_fmpy_ssp_ignores_the_ssd_parameter_bindings(fmpy_ssp_run):

@@ -19,6 +19,7 @@ import pytest
 
 from conftest import FMU_DIR
 from fmu_helpers import REPO_ROOT, Instance, simulate
+from published import published, sci
 
 HELPER = REPO_ROOT / "tests" / "python" / "libcosim_run.py"
 EXAMPLE4 = {"x": -2.0, "x_dot": 2.0, "theta": 1.0, "theta_dot": 0.0}
@@ -56,6 +57,8 @@ def test_libcosim_balances_example_4(fmus_run):
     late = r["time"] >= 6.0
     assert np.max(np.abs(r["theta"][late])) < 0.02
     assert np.max(np.abs(r["x"][late])) < 0.05
+    published("libcosim_example_4",
+              f"x = {sci(r['x'][-1])} m, theta = {sci(r['theta'][-1])} rad at t = {r['time'][-1]:g} s")
 
 
 @pytest.fixture(scope="module")
@@ -106,6 +109,7 @@ def test_libcosim_follows_the_closed_loop_fmu(fmus_run, closed_loop_fmu):
     assert err_theta < 0.15 and err_x < 0.4, (err_x, err_theta)
     # ... and it is a real difference (a delay, not the same algorithm).
     assert err_theta > 1e-3
+    published("libcosim_delay", f"{err_theta:.3f}")
 
 
 def test_libcosim_runs_the_exported_ssp_from_example_4(fmus_run, jacobi_loop):
