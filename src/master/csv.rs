@@ -44,8 +44,9 @@ impl Table {
     pub fn to_csv(&self) -> String {
         let mut out = Vec::new();
         header_line(&mut out, &self.names);
+        let mut last = Vec::new();
         for (t, row) in self.times.iter().zip(&self.rows) {
-            row_line(&mut out, *t, row, &self.real);
+            row_line(&mut out, *t, row, &self.real, &mut last);
         }
         ascii(out)
     }
@@ -85,6 +86,7 @@ pub struct CsvWriter<W: std::io::Write> {
     /// What `out` is, for messages ("stdout", a path).
     what: String,
     real: Vec<bool>,
+    last: Vec<LastText>,
     /// The line being written; the header waits here for the first row.
     line: Vec<u8>,
     rows: u64,
@@ -100,6 +102,7 @@ impl<W: std::io::Write> CsvWriter<W> {
             open: Box::new(open),
             what: what.to_string(),
             real: Vec::new(),
+            last: Vec::new(),
             line: Vec::new(),
             rows: 0,
             reader_gone: false,
@@ -153,7 +156,7 @@ impl<W: std::io::Write> RowSink for CsvWriter<W> {
     }
 
     fn row(&mut self, time: f64, values: &[f64]) -> Result<(), String> {
-        row_line(&mut self.line, time, values, &self.real);
+        row_line(&mut self.line, time, values, &self.real, &mut self.last);
         self.rows += 1;
         self.write_line()
     }
@@ -170,17 +173,33 @@ fn header_line(out: &mut Vec<u8>, names: &[String]) {
 }
 
 /// Appends one row: the time and the values (Real columns exactly, the others as integers).
-fn row_line(out: &mut Vec<u8>, time: f64, values: &[f64], real: &[bool]) {
+///
+/// `last` holds each column's last text: a column that keeps its value from row to row (a
+/// parameter, a constant gain: 4 of the closed loop's 10 outputs) is not formatted again.
+fn row_line(out: &mut Vec<u8>, time: f64, values: &[f64], real: &[bool], last: &mut Vec<LastText>) {
     push_number(out, time);
-    for (j, v) in values.iter().enumerate() {
+    last.resize_with(values.len(), LastText::default);
+    for ((j, v), cell) in values.iter().enumerate().zip(last.iter_mut()) {
         out.push(b',');
-        if real.get(j).copied().unwrap_or(true) {
-            push_number(out, *v);
-        } else {
-            let _ = write!(out, "{}", *v as i64);
+        if cell.bits != Some(v.to_bits()) {
+            cell.bits = Some(v.to_bits());
+            cell.text.clear();
+            if real.get(j).copied().unwrap_or(true) {
+                push_number(&mut cell.text, *v);
+            } else {
+                let _ = write!(cell.text, "{}", *v as i64);
+            }
         }
+        out.extend_from_slice(&cell.text);
     }
     out.push(b'\n');
+}
+
+/// The text of the value a column had in the last row.
+#[derive(Clone, Debug, Default)]
+struct LastText {
+    bits: Option<u64>,
+    text: Vec<u8>,
 }
 
 /// The text of what `header_line`, `row_line` and `push_number` wrote (UTF-8: names are
