@@ -27,6 +27,8 @@ pub struct PaperFigure {
     pub title: &'static str,
     pub model: &'static str,
     pub set: &'static [(&'static str, f64)],
+    /// The communication step of the run, which is the spacing of the plotted points.
+    pub step: f64,
 }
 
 /// Figures 4–8 with the captions' values (MODEL.md notes which values each printed figure
@@ -46,6 +48,7 @@ pub fn paper_figures() -> Vec<PaperFigure> {
                 ("c", 0.0),
                 ("h", 0.001),
             ],
+            step: STEP,
         },
         PaperFigure {
             name: "figure5",
@@ -59,6 +62,7 @@ pub fn paper_figures() -> Vec<PaperFigure> {
                 ("c", 0.1),
                 ("h", 0.001),
             ],
+            step: STEP,
         },
         PaperFigure {
             name: "figure6",
@@ -72,6 +76,7 @@ pub fn paper_figures() -> Vec<PaperFigure> {
                 ("q_x", 0.0),
                 ("r", 1.0),
             ],
+            step: STEP,
         },
         PaperFigure {
             name: "figure7",
@@ -85,9 +90,11 @@ pub fn paper_figures() -> Vec<PaperFigure> {
                 ("q_x", 1.0),
                 ("r", 1.0),
             ],
+            step: STEP,
         },
         PaperFigure {
             name: "figure8",
+            // Drawn from every RK2 step (0.001 s): at 0.01 s the 4 Hz spin is visibly jagged.
             title: "Figure 8: LQR, Q = I, R = 1, theta(0) = 1.5: the linear controller fails",
             model: "InvertedPendulumLqr",
             set: &[
@@ -98,6 +105,7 @@ pub fn paper_figures() -> Vec<PaperFigure> {
                 ("q_x", 1.0),
                 ("r", 1.0),
             ],
+            step: 0.001,
         },
     ]
 }
@@ -107,6 +115,10 @@ pub fn paper_figures() -> Vec<PaperFigure> {
 pub struct FigureRun {
     pub table: Table,
     pub failure: Option<String>,
+    /// For a figure drawn from a finer step than the default experiment's ([`STEP`]) that ends
+    /// early: where the run at [`STEP`] ends (a diverging state amplifies the rounding of the
+    /// two grids, so the two end at different times).
+    pub end_at_default_step: Option<f64>,
 }
 
 fn options(set: &[(&str, f64)], step: f64, outputs: &[&str]) -> Options {
@@ -123,22 +135,37 @@ fn options(set: &[(&str, f64)], step: f64, outputs: &[&str]) -> Options {
     }
 }
 
-/// Runs `figure` with the FMU in `fmu_dir`, recording x, theta and F.
-pub fn run_figure(figure: &PaperFigure, fmu_dir: &Path) -> Result<FigureRun, String> {
+/// `figure`'s run with communication step `step`: the table, and the FMU's message if it
+/// stopped early.
+fn run_with_step(
+    figure: &PaperFigure,
+    fmu_dir: &Path,
+    step: f64,
+) -> Result<(Table, Option<String>), String> {
     let fmu = fmu_dir.join(format!("{}.fmu", figure.model));
-    match master::simulate_fmu(&fmu, &options(figure.set, STEP, &["x", "theta", "F"])) {
-        Ok(table) => Ok(FigureRun {
-            table,
-            failure: None,
-        }),
+    match master::simulate_fmu(&fmu, &options(figure.set, step, &["x", "theta", "F"])) {
+        Ok(table) => Ok((table, None)),
         Err(f) => match f.partial {
-            Some(table) if table.times.len() > 1 => Ok(FigureRun {
-                table,
-                failure: Some(f.message),
-            }),
+            Some(table) if table.times.len() > 1 => Ok((table, Some(f.message))),
             _ => Err(format!("{}: {}", figure.name, f.message)),
         },
     }
+}
+
+/// Runs `figure` with the FMU in `fmu_dir`, recording x, theta and F.
+pub fn run_figure(figure: &PaperFigure, fmu_dir: &Path) -> Result<FigureRun, String> {
+    let (table, failure) = run_with_step(figure, fmu_dir, figure.step)?;
+    let end_at_default_step = if failure.is_some() && figure.step != STEP {
+        let (coarse, _) = run_with_step(figure, fmu_dir, STEP)?;
+        coarse.times.last().copied()
+    } else {
+        None
+    };
+    Ok(FigureRun {
+        table,
+        failure,
+        end_at_default_step,
+    })
 }
 
 fn col(table: &Table, name: &str) -> Vec<f64> {
@@ -168,8 +195,8 @@ pub fn figure_svg(figure: &PaperFigure, run: &FigureRun) -> String {
         note = Some(if n < t.len() {
             let shown = t[n.saturating_sub(1)];
             format!(
-                "Diverges: plotted up to t = {shown:.2} s (|x| > {CUT_X} m or |theta| > {CUT_THETA} rad after it); the FMU stops at t = {} s.",
-                readme::time(last)
+                "Diverges: plotted up to t = {shown:.2} s (|x| > {CUT_X} m or |theta| > {CUT_THETA} rad after it); the FMU stops at t = {}.",
+                readme::stop_times(run)
             )
         } else {
             format!(

@@ -60,6 +60,23 @@ pub(crate) fn time(t: f64) -> String {
     }
 }
 
+/// Where a run that ended early stopped: "2.609 s" or, for a figure drawn from a finer step,
+/// "2.609 s at the default step 0.01 s (2.654 s at 0.001 s)".
+pub(crate) fn stop_times(run: &FigureRun) -> String {
+    let last = run.table.times.last().copied().unwrap_or(0.0);
+    let step = run.table.times.get(1).copied().unwrap_or(0.0);
+    match run.end_at_default_step {
+        Some(coarse) => format!(
+            "{} s at the default step {} s ({} s at {} s)",
+            time(coarse),
+            super::STEP,
+            time(last),
+            time(step)
+        ),
+        None => format!("{} s", time(last)),
+    }
+}
+
 /// The "We see ..." sentence of one figure, from its run.
 fn observed(figure: &PaperFigure, run: &FigureRun) -> Option<String> {
     let table = &run.table;
@@ -120,10 +137,11 @@ fn observed(figure: &PaperFigure, run: &FigureRun) -> Option<String> {
             format!(
                 "We see it fail for real on the correct nonlinear plant: the pendulum spins, the \
                  cart runs away (|x| > {} m from t = {:.2} s, where the plot stops), and the state \
-                 overflows: the FMU ends the run with `fmi2Discard` at t = {} s.",
+                 overflows: the FMU ends the run with `fmi2Discard` at t = {}; the spinning \
+                 state amplifies the different rounding of the two time grids.",
                 super::CUT_X,
                 t[away],
-                time(t[last])
+                stop_times(run)
             )
         }
         _ => return None,

@@ -42,22 +42,24 @@ pub fn escape(text: &str) -> String {
         .replace('"', "&quot;")
 }
 
-/// About five "nice" tick values (1, 2, 5 times a power of ten) covering `[lo, hi]`.
+/// Four to eight "nice" tick values (1, 2, 5 times a power of ten) within `[lo, hi]`.
 pub fn ticks(lo: f64, hi: f64) -> Vec<f64> {
     let span = hi - lo;
     if !(span.is_finite() && span > 0.0) {
         return vec![lo];
     }
-    let raw = span / 5.0;
-    let p = 10f64.powf(raw.log10().floor());
-    let step = [1.0, 2.0, 5.0, 10.0]
+    let p = 10f64.powf((span / 4.0).log10().floor());
+    // The largest nice step that still gives at least four ticks.
+    let within = |step: f64| {
+        let (first, last) = ((lo / step).ceil() as i64, (hi / step).floor() as i64);
+        (first..=last).map(move |k| k as f64 * step)
+    };
+    let step = [5.0, 2.0, 1.0, 0.5]
         .iter()
         .map(|m| m * p)
-        .find(|s| span / s <= 6.0)
-        .unwrap_or(10.0 * p);
-    let first = (lo / step).ceil() as i64;
-    let last = (hi / step).floor() as i64;
-    (first..=last).map(|k| k as f64 * step).collect()
+        .find(|&s| within(s).count() >= 4)
+        .unwrap_or(0.2 * p);
+    within(step).collect()
 }
 
 /// A tick label: short, without trailing zeros.
@@ -82,7 +84,191 @@ fn transform(y: f64, log: bool) -> f64 {
     }
 }
 
+/// A line of text, its font shrunk so that it fits `width` pixels (sans-serif glyphs average
+/// at most 0.6 em): titles and notes stay inside the canvas.
+///
+/// `at`: the anchor point and `anchor` (start, middle, end); `fit`: the font size wanted and the
+/// width available.
+fn fitted_text(
+    out: &mut String,
+    class: &str,
+    (x, y, anchor): (f64, f64, &str),
+    (size, width): (f64, f64),
+    text: &str,
+) {
+    let size = size.min(width / (0.6 * text.chars().count().max(1) as f64));
+    let _ = writeln!(
+        out,
+        r#"<text class="{class}" x="{x:.1}" y="{y:.1}" font-size="{size:.1}" text-anchor="{anchor}">{}</text>"#,
+        escape(text)
+    );
+}
+
+/// Where the panels go: the shared time axis and the pixel width of the plotting area.
+struct Layout {
+    t0: f64,
+    t1: f64,
+    plot_w: f64,
+}
+
+impl Layout {
+    fn px(&self, t: f64) -> f64 {
+        LEFT + (t - self.t0) / (self.t1 - self.t0) * self.plot_w
+    }
+}
+
+/// The y range of a panel (transformed for a log panel), padded by 5 %.
+fn y_range(panel: &Panel) -> (f64, f64) {
+    let values = panel
+        .series
+        .iter()
+        .flat_map(|s| s.y.iter().map(|&y| transform(y, panel.log)))
+        .filter(|y| y.is_finite());
+    let (mut lo, mut hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+        (a.min(y), b.max(y))
+    });
+    if lo > hi {
+        (lo, hi) = (-1.0, 1.0);
+    }
+    if hi - lo < 1e-12 * (1.0 + lo.abs()) {
+        let pad = if lo == 0.0 { 1.0 } else { 0.5 * lo.abs() };
+        (lo, hi) = (lo - pad, hi + pad);
+    }
+    let pad = 0.05 * (hi - lo);
+    (lo - pad, hi + pad)
+}
+
+/// The y ticks of a panel as (value, label).
+fn y_ticks(panel: &Panel, lo: f64, hi: f64) -> Vec<(f64, String)> {
+    if panel.log {
+        let step = ((hi - lo) / 6.0).ceil().max(1.0) as i64;
+        (lo.ceil() as i64..=hi.floor() as i64)
+            .filter(|k| k % step == 0)
+            .map(|k| (k as f64, format!("1e{k}")))
+            .collect()
+    } else {
+        ticks(lo, hi).into_iter().map(|v| (v, label(v))).collect()
+    }
+}
+
+/// Panel `i`: its frame, grid and ticks, its curves, its legend, and a word when it is zero
+/// throughout (a flat line at 0 would look like a missing curve).
+fn draw_panel(out: &mut String, layout: &Layout, panel: &Panel, i: usize, last: bool) {
+    let top = TOP + i as f64 * (PANEL_HEIGHT + GAP);
+    let bottom = top + PANEL_HEIGHT;
+    let plot_w = layout.plot_w;
+    let (lo, hi) = y_range(panel);
+    let py = |y: f64| bottom - (y - lo) / (hi - lo) * PANEL_HEIGHT;
+    let _ = writeln!(
+        out,
+        r##"<rect x="{LEFT}" y="{top}" width="{plot_w}" height="{PANEL_HEIGHT}" fill="none" stroke="#444"/>"##
+    );
+    for (v, text) in y_ticks(panel, lo, hi) {
+        let y = py(v);
+        let _ = writeln!(
+            out,
+            r##"<line x1="{LEFT}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#ddd"/><text class="ytick" data-panel="{i}" x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"##,
+            LEFT + plot_w,
+            LEFT - 6.0,
+            y + 4.0,
+            escape(&text)
+        );
+    }
+    for v in ticks(layout.t0, layout.t1) {
+        let x = layout.px(v);
+        let _ = writeln!(
+            out,
+            r##"<line x1="{x:.1}" y1="{top}" x2="{x:.1}" y2="{bottom}" stroke="#eee"/>"##
+        );
+        if last {
+            let _ = writeln!(
+                out,
+                r#"<text class="xtick" x="{x:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
+                bottom + 16.0,
+                label(v)
+            );
+        }
+    }
+    let middle = top + PANEL_HEIGHT / 2.0;
+    let _ = writeln!(
+        out,
+        r#"<text class="ylabel" data-panel="{i}" x="18" y="{middle:.1}" text-anchor="middle" transform="rotate(-90 18 {middle:.1})">{}</text>"#,
+        escape(&panel.ylabel)
+    );
+    for (k, s) in panel.series.iter().enumerate() {
+        draw_series(out, s, |t| layout.px(t), |y| py(transform(y, panel.log)));
+        draw_legend(out, s, LEFT + plot_w + 10.0, top + 14.0 + 18.0 * k as f64);
+    }
+    let zero = |s: &Series| s.y.iter().all(|&y| y == 0.0);
+    if !panel.log && panel.series.iter().all(zero) {
+        let names: Vec<&str> = panel.series.iter().map(|s| s.name.as_str()).collect();
+        fitted_text(
+            out,
+            "zero",
+            (LEFT + plot_w / 2.0, py(0.0) - 8.0, "middle"),
+            (12.0, plot_w - 20.0),
+            &format!("{} = 0 throughout", names.join(", ")),
+        );
+    }
+}
+
+/// A series as polylines (broken where a sample is not finite; at most about 2000 points).
+fn draw_series(out: &mut String, s: &Series, px: impl Fn(f64) -> f64, py: impl Fn(f64) -> f64) {
+    let mut segments: Vec<String> = vec![String::new()];
+    let stride = (s.t.len() / 2000).max(1);
+    for (j, (&t, &y)) in s.t.iter().zip(&s.y).enumerate() {
+        if j % stride != 0 && j + 1 != s.t.len() {
+            continue;
+        }
+        let v = py(y);
+        if !(t.is_finite() && v.is_finite()) {
+            segments.push(String::new());
+            continue;
+        }
+        let seg = segments.last_mut().expect("at least one segment");
+        let _ = write!(seg, "{:.1},{v:.1} ", px(t));
+    }
+    for seg in segments.iter().filter(|s| !s.is_empty()) {
+        let _ = writeln!(
+            out,
+            r#"<polyline class="series" data-series="{}" fill="none" stroke="{}" stroke-width="1.5"{} points="{}"/>"#,
+            escape(&s.name),
+            s.color,
+            dash(s),
+            seg.trim_end()
+        );
+    }
+}
+
+fn dash(s: &Series) -> &'static str {
+    if s.dashed {
+        r#" stroke-dasharray="6 4""#
+    } else {
+        ""
+    }
+}
+
+/// The legend entry of a series at (`x`, `y`): a stroke of its line and its name.
+fn draw_legend(out: &mut String, s: &Series, x: f64, y: f64) {
+    let _ = writeln!(
+        out,
+        r#"<line x1="{x}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{}" stroke-width="2"{}/><text x="{:.1}" y="{y:.1}">{}</text>"#,
+        y - 4.0,
+        x + 22.0,
+        y - 4.0,
+        s.color,
+        dash(s),
+        x + 27.0,
+        escape(&s.name)
+    );
+}
+
 /// The whole SVG document: a title, the panels stacked, an optional note under them.
+///
+/// Hand-written rather than drawn with a plotting library (issue 12 suggested `plotters` with
+/// its SVG backend): the tests read the plots back, each curve a `<polyline class="series"
+/// data-series=NAME>` and each tick a classed `<text>`, which a library's output does not mark;
+/// and what is drawn here (stacked panels, ticks, a legend, a log panel) is about 200 lines.
 pub fn plot(title: &str, panels: &[Panel], note: Option<&str>) -> String {
     let n = panels.len().max(1) as f64;
     let height =
@@ -96,9 +282,11 @@ pub fn plot(title: &str, panels: &[Panel], note: Option<&str>) -> String {
             (a.min(t), b.max(t))
         });
     let (t0, t1) = if t0 < t1 { (t0, t1) } else { (0.0, 1.0) };
-    let plot_w = WIDTH - LEFT - RIGHT;
-    let px = |t: f64| LEFT + (t - t0) / (t1 - t0) * plot_w;
-
+    let layout = Layout {
+        t0,
+        t1,
+        plot_w: WIDTH - LEFT - RIGHT,
+    };
     let mut out = String::new();
     let _ = writeln!(
         out,
@@ -106,142 +294,31 @@ pub fn plot(title: &str, panels: &[Panel], note: Option<&str>) -> String {
     );
     let _ = writeln!(out, "<title>{}</title>", escape(title));
     let _ = writeln!(out, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    let _ = writeln!(
-        out,
-        r#"<text x="{}" y="24" font-size="15" text-anchor="middle">{}</text>"#,
-        LEFT + plot_w / 2.0,
-        escape(title)
+    fitted_text(
+        &mut out,
+        "title",
+        (WIDTH / 2.0, 24.0, "middle"),
+        (15.0, WIDTH - 20.0),
+        title,
     );
     for (i, panel) in panels.iter().enumerate() {
-        let top = TOP + i as f64 * (PANEL_HEIGHT + GAP);
-        let bottom = top + PANEL_HEIGHT;
-        let values = panel
-            .series
-            .iter()
-            .flat_map(|s| s.y.iter().map(|&y| transform(y, panel.log)))
-            .filter(|y| y.is_finite());
-        let (mut lo, mut hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
-            (a.min(y), b.max(y))
-        });
-        if lo > hi {
-            (lo, hi) = (-1.0, 1.0);
-        }
-        if hi - lo < 1e-12 * (1.0 + lo.abs()) {
-            let pad = if lo == 0.0 { 1.0 } else { 0.5 * lo.abs() };
-            (lo, hi) = (lo - pad, hi + pad);
-        }
-        let pad = 0.05 * (hi - lo);
-        let (lo, hi) = (lo - pad, hi + pad);
-        let py = |y: f64| bottom - (y - lo) / (hi - lo) * PANEL_HEIGHT;
-
-        let _ = writeln!(
-            out,
-            r##"<rect x="{LEFT}" y="{top}" width="{plot_w}" height="{PANEL_HEIGHT}" fill="none" stroke="#444"/>"##
-        );
-        let yticks = if panel.log {
-            let step = ((hi - lo) / 6.0).ceil().max(1.0) as i64;
-            (lo.ceil() as i64..=hi.floor() as i64)
-                .filter(|k| k % step == 0)
-                .map(|k| k as f64)
-                .collect()
-        } else {
-            ticks(lo, hi)
-        };
-        for v in yticks {
-            let y = py(v);
-            let text = if panel.log {
-                format!("1e{}", v.round() as i64)
-            } else {
-                label(v)
-            };
-            let _ = writeln!(
-                out,
-                r##"<line x1="{LEFT}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#ddd"/><text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"##,
-                LEFT + plot_w,
-                LEFT - 6.0,
-                y + 4.0,
-                escape(&text)
-            );
-        }
-        for v in ticks(t0, t1) {
-            let x = px(v);
-            let _ = writeln!(
-                out,
-                r##"<line x1="{x:.1}" y1="{top}" x2="{x:.1}" y2="{bottom}" stroke="#eee"/>"##
-            );
-            if i + 1 == panels.len() {
-                let _ = writeln!(
-                    out,
-                    r#"<text x="{x:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
-                    bottom + 16.0,
-                    label(v)
-                );
-            }
-        }
-        let _ = writeln!(
-            out,
-            r#"<text x="18" y="{:.1}" text-anchor="middle" transform="rotate(-90 18 {:.1})">{}</text>"#,
-            top + PANEL_HEIGHT / 2.0,
-            top + PANEL_HEIGHT / 2.0,
-            escape(&panel.ylabel)
-        );
-        for (k, s) in panel.series.iter().enumerate() {
-            let mut segments: Vec<String> = vec![String::new()];
-            let stride = (s.t.len() / 2000).max(1);
-            for (j, (&t, &y)) in s.t.iter().zip(&s.y).enumerate() {
-                if j % stride != 0 && j + 1 != s.t.len() {
-                    continue;
-                }
-                let v = transform(y, panel.log);
-                if !(t.is_finite() && v.is_finite()) {
-                    segments.push(String::new());
-                    continue;
-                }
-                let seg = segments.last_mut().expect("at least one segment");
-                let _ = write!(seg, "{:.1},{:.1} ", px(t), py(v));
-            }
-            let dash = if s.dashed {
-                r#" stroke-dasharray="6 4""#
-            } else {
-                ""
-            };
-            for seg in segments.iter().filter(|s| !s.is_empty()) {
-                let _ = writeln!(
-                    out,
-                    r#"<polyline class="series" data-series="{}" fill="none" stroke="{}" stroke-width="1.5"{dash} points="{}"/>"#,
-                    escape(&s.name),
-                    s.color,
-                    seg.trim_end()
-                );
-            }
-            let ly = top + 14.0 + 18.0 * k as f64;
-            let lx = LEFT + plot_w + 10.0;
-            let _ = writeln!(
-                out,
-                r#"<line x1="{lx}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{}" stroke-width="2"{dash}/><text x="{:.1}" y="{:.1}">{}</text>"#,
-                ly - 4.0,
-                lx + 22.0,
-                ly - 4.0,
-                s.color,
-                lx + 27.0,
-                ly,
-                escape(&s.name)
-            );
-        }
+        draw_panel(&mut out, &layout, panel, i, i + 1 == panels.len());
     }
     let last_bottom = TOP + n * PANEL_HEIGHT + (n - 1.0) * GAP;
     let _ = writeln!(
         out,
-        r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">t (s)</text>"#,
-        LEFT + plot_w / 2.0,
+        r#"<text class="xlabel" x="{:.1}" y="{:.1}" text-anchor="middle">t (s)</text>"#,
+        LEFT + layout.plot_w / 2.0,
         last_bottom + 34.0
     );
     if let Some(note) = note {
-        let _ = writeln!(
-            out,
-            r#"<text x="{LEFT}" y="{:.1}" font-size="11">{}</text>"#,
-            last_bottom + 54.0,
-            escape(note)
+        let width = WIDTH - 2.0 * 10.0;
+        fitted_text(
+            &mut out,
+            "note",
+            (10.0, last_bottom + 54.0, "start"),
+            (11.0, width),
+            note,
         );
     }
     out.push_str("</svg>\n");
@@ -255,8 +332,11 @@ mod tests {
     #[test]
     fn ticks_are_nice_and_cover_the_range() {
         assert_eq!(ticks(0.0, 10.0), vec![0.0, 2.0, 4.0, 6.0, 8.0, 10.0]);
+        // figure 5's x panel: from about -0.06 to 0.01 m
+        let t = ticks(-0.062, 0.012);
+        assert!(t.len() >= 4, "{t:?}");
         let t = ticks(-0.13, 0.47);
-        assert!(t.len() >= 3 && t.len() <= 7, "{t:?}");
+        assert!(t.len() >= 4 && t.len() <= 8, "{t:?}");
         assert!(t.iter().all(|v| (-0.13..=0.47).contains(v)));
     }
 

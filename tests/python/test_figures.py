@@ -27,6 +27,8 @@ FIGURES = {
     "figure7": ("closed_loop_fmu", {"x": -2, "x_dot": 2, "theta": 1, "theta_dot": 0, "q_x": 1, "r": 1}),
     "figure8": ("closed_loop_fmu", {"x": 0, "x_dot": 0, "theta": 1.5, "theta_dot": 0, "q_x": 1, "r": 1}),
 }
+# Figure 8 is drawn from every RK2 step: its 4 Hz spin is jagged at 0.01 s.
+FIGURE_STEP = {"figure8": 0.001}
 STEPS = (0.1, 0.01, 0.001)
 EXAMPLE4 = {"x": -2.0, "x_dot": 2.0, "theta": 1.0, "theta_dot": 0.0}
 
@@ -81,7 +83,7 @@ def test_figure_is_valid_svg_with_the_simulated_series(name, out, request):
     assert "Figure" in root.find(f"{SVG}title").text
     assert set(series) == {"x", "theta", "F"}
     result = simulate(fmu, start_values=start, output=["x", "theta", "F"], stop_time=10.0,
-                      output_interval=0.01)
+                      output_interval=FIGURE_STEP.get(name, 0.01))
     if name == "figure8":
         # The linear controller fails: fmpy stops early too; the plot is cut once |x| > 100 m.
         assert result["time"][-1] < 10.0
@@ -111,6 +113,53 @@ def test_figures_show_what_the_paper_says(out):
     theta4 = s4["theta"][0][:, 1]
     mid = (theta4.min() + theta4.max()) / 2
     assert np.sum(np.diff(np.sign(theta4 - mid)) != 0) >= 4
+
+
+def texts(root, cls):
+    return [t for t in root.iter(f"{SVG}text") if t.get("class") == cls]
+
+
+@pytest.mark.parametrize("name", [*sorted(FIGURES), "cosim_error"])
+def test_every_axis_has_several_labelled_ticks_and_a_unit(name, out):
+    root, _ = polylines(out / f"{name}.svg")
+    labels = texts(root, "ylabel")
+    assert labels
+    for label in labels:
+        panel = label.get("data-panel")
+        assert re.search(r"\((m|rad|N|s)\b", label.text), f"{name} panel {panel}: no unit in {label.text!r}"
+        ticks = [t.text for t in texts(root, "ytick") if t.get("data-panel") == panel]
+        assert len(ticks) >= 4, f"{name} panel {panel} ({label.text}): ticks {ticks}"
+    assert len(texts(root, "xtick")) >= 4
+    assert texts(root, "xlabel")[0].text == "t (s)"
+
+
+@pytest.mark.parametrize("name", [*sorted(FIGURES), "cosim_error"])
+def test_titles_and_notes_fit_inside_the_canvas(name, out):
+    """Sans-serif glyphs average at most 0.6 em: a text's width is at most 0.6 x size x chars."""
+    root, _ = polylines(out / f"{name}.svg")
+    width = float(root.get("width"))
+    for text in texts(root, "title") + texts(root, "note") + texts(root, "zero"):
+        size, x = float(text.get("font-size")), float(text.get("x"))
+        extent = 0.6 * size * len(text.text)
+        left = {"start": x, "middle": x - extent / 2, "end": x - extent}[text.get("text-anchor")]
+        assert 0 <= left and left + extent <= width, f"{name}: {text.text!r} leaves the canvas"
+
+
+def test_figure_8_is_drawn_from_output_finer_than_its_swing(out):
+    """theta spins at about 4 Hz: the plotted points are at most 1 ms apart."""
+    _, series = polylines(out / "figure8.svg")
+    pts = series["theta"][0]
+    assert len(pts) >= 500, len(pts)
+
+
+def test_a_panel_that_is_zero_throughout_says_so(out):
+    """Examples 1 and 2 apply no force: F's panel says it is zero, not a curve gone missing."""
+    for name in ("figure4", "figure5"):
+        root, series = polylines(out / f"{name}.svg")
+        assert np.ptp(series["F"][0][:, 1]) == 0
+        assert [t.text for t in texts(root, "zero")] == ["F = 0 throughout"], name
+    root, _ = polylines(out / "figure7.svg")
+    assert texts(root, "zero") == []
 
 
 def read_table(text):
