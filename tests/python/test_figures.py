@@ -196,7 +196,8 @@ def test_readme_numbers_are_those_of_a_fresh_run(out):
     """Every result the README states about our runs sits in a block that `figures` rewrites
     (`<!-- figures:NAME -->`): a fresh run leaves the committed README as it is."""
     committed = (REPO_ROOT / "README.md").read_text()
-    assert committed.count("<!-- figures:") == len(FIGURES) + 1, "a block per figure and the table"
+    blocks = re.findall(r"^<!-- figures:(\w+) -->$", committed, re.M)
+    assert sorted(blocks) == sorted([*FIGURES, "cosim_error"]), blocks
     fresh = (out / "README.md").read_text()
     assert fresh == committed, "the README's numbers are stale: run `cargo run --release -- figures`"
 
