@@ -504,7 +504,11 @@ fn main() -> ExitCode {
             };
         }
     };
-    master::interrupt::install();
+    if !matches!(cli.command, Command::Export { .. }) {
+        // The commands that run simulations end them cleanly on SIGINT/SIGTERM (their loops
+        // check the flag); `export` keeps the default action, so Ctrl-C stops it at once.
+        master::interrupt::install();
+    }
     let result = match cli.command {
         Command::Export { out, library } => export(out, library),
         Command::Figures {
