@@ -151,7 +151,7 @@ fn observed(figure: &PaperFigure, run: &FigureRun) -> Option<String> {
 
 /// `text` broken into lines of at most `width` characters (at spaces), never before a word that
 /// Markdown would read as the start of a block at the start of a line (`>`, `-`, `+`, `#`, `|`).
-fn wrap(text: &str, width: usize) -> String {
+pub(crate) fn wrap(text: &str, width: usize) -> String {
     let mut out = String::new();
     let mut line = 0;
     for word in text.split_whitespace() {

@@ -263,6 +263,20 @@ fn draw_legend(out: &mut String, s: &Series, x: f64, y: f64) {
     );
 }
 
+const NOTE_SIZE: f64 = 11.0;
+const NOTE_LINE: f64 = 15.0;
+
+/// The note broken into lines that fit the canvas at its font size.
+fn note_lines(note: Option<&str>) -> Vec<String> {
+    let chars = ((WIDTH - 20.0) / (0.6 * NOTE_SIZE)) as usize;
+    note.map_or(Vec::new(), |n| {
+        super::readme::wrap(n, chars)
+            .lines()
+            .map(String::from)
+            .collect()
+    })
+}
+
 /// The whole SVG document: a title, the panels stacked, an optional note under them.
 ///
 /// Hand-written rather than drawn with a plotting library (issue 12 suggested `plotters` with
@@ -271,8 +285,8 @@ fn draw_legend(out: &mut String, s: &Series, x: f64, y: f64) {
 /// and what is drawn here (stacked panels, ticks, a legend, a log panel) is about 200 lines.
 pub fn plot(title: &str, panels: &[Panel], note: Option<&str>) -> String {
     let n = panels.len().max(1) as f64;
-    let height =
-        TOP + n * PANEL_HEIGHT + (n - 1.0) * GAP + BOTTOM + if note.is_some() { 20.0 } else { 0.0 };
+    let lines = note_lines(note).len() as f64;
+    let height = TOP + n * PANEL_HEIGHT + (n - 1.0) * GAP + BOTTOM + NOTE_LINE * lines + 6.0;
     let (t0, t1) = panels
         .iter()
         .flat_map(|p| p.series.iter())
@@ -311,14 +325,13 @@ pub fn plot(title: &str, panels: &[Panel], note: Option<&str>) -> String {
         LEFT + layout.plot_w / 2.0,
         last_bottom + 34.0
     );
-    if let Some(note) = note {
-        let width = WIDTH - 2.0 * 10.0;
+    for (k, line) in note_lines(note).iter().enumerate() {
         fitted_text(
             &mut out,
             "note",
-            (10.0, last_bottom + 54.0, "start"),
-            (11.0, width),
-            note,
+            (10.0, last_bottom + 54.0 + NOTE_LINE * k as f64, "start"),
+            (NOTE_SIZE, WIDTH - 20.0),
+            line,
         );
     }
     out.push_str("</svg>\n");
