@@ -54,13 +54,13 @@ enum Command {
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
         /// Start time (default: the FMU's DefaultExperiment, else 0).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         start_time: Option<f64>,
         /// Stop time (default: the FMU's DefaultExperiment, else 1).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         stop_time: Option<f64>,
         /// Communication step (default: the FMU's DefaultExperiment stepSize).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         step: Option<f64>,
         /// Input signals: a CSV file, first column time, the others named after inputs (linear
         /// interpolation; a time given twice is a step, its second value applies from then on).
@@ -85,7 +85,12 @@ enum Command {
         connect: Vec<String>,
         /// Draw the progress bar (only when stderr is a terminal) once a run has lasted this
         /// many seconds.
-        #[arg(long, value_name = "SECONDS", default_value_t = 0.5)]
+        #[arg(
+            long,
+            value_name = "SECONDS",
+            default_value_t = 0.5,
+            allow_negative_numbers = true
+        )]
         progress_after: f64,
     },
     /// Regenerate the paper's figures 4-8 (x, theta, F of examples 1-4 and figure 8) and the
@@ -99,6 +104,10 @@ enum Command {
         /// Where the exported FMUs are (run `export` first).
         #[arg(long, default_value = "target/fmu")]
         fmu_dir: PathBuf,
+        /// The README whose generated blocks (`<!-- figures:NAME -->` ... `<!-- /figures:NAME -->`)
+        /// take the numbers of these runs; `none` to leave every README alone.
+        #[arg(long, default_value = "README.md")]
+        readme: PathBuf,
     },
     /// Run many simulations over a grid (or a random sample) of start values and parameters and
     /// classify each run: balanced, fell, diverged. Writes one CSV row per run and an SVG map.
@@ -109,7 +118,7 @@ enum Command {
         #[arg(long)]
         preset: Option<String>,
         /// Points per axis of a preset's grid.
-        #[arg(long, default_value_t = 41)]
+        #[arg(long, default_value_t = 41, allow_negative_numbers = true)]
         grid: usize,
         /// The FMU to sweep (default: the preset's, from --fmu-dir).
         #[arg(long)]
@@ -124,23 +133,23 @@ enum Command {
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
         /// A random sample of this many points within the axes' ranges instead of the grid.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         samples: Option<usize>,
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
         seed: u64,
-        #[arg(long, default_value_t = 10.0)]
+        #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
         stop_time: f64,
         /// Communication step.
-        #[arg(long, default_value_t = 0.01)]
+        #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
         step: f64,
         /// Balanced: |theta| below this at the end ...
-        #[arg(long, default_value_t = 0.05)]
+        #[arg(long, default_value_t = 0.05, allow_negative_numbers = true)]
         tol_theta: f64,
         /// ... and |x - x_ref| below this.
-        #[arg(long, default_value_t = 0.05)]
+        #[arg(long, default_value_t = 0.05, allow_negative_numbers = true)]
         tol_x: f64,
         /// Worker threads (default: every core).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         threads: Option<usize>,
         #[arg(long, default_value = "target/sweep/sweep.csv")]
         output: PathBuf,
@@ -279,6 +288,9 @@ fn sweep(args: SweepArgs) -> Result<(), String> {
         }
     };
     let runs = sweep::run(&spec, threads, &show)?;
+    if let Some((_, signal)) = master::interrupt::received() {
+        return Err(format!("interrupted by {signal}: no result written"));
+    }
     let count = |o: sweep::Outcome| runs.iter().filter(|r| r.outcome == o).count();
     println!(
         "{} runs: {} balanced, {} fell, {} diverged",
@@ -340,8 +352,9 @@ fn export(out: PathBuf, library: Option<PathBuf>) -> Result<(), String> {
     Ok(())
 }
 
-fn run_figures(out: PathBuf, fmu_dir: PathBuf) -> Result<(), String> {
-    let (written, table) = figures::write_all(&fmu_dir, &out)?;
+fn run_figures(out: PathBuf, fmu_dir: PathBuf, readme: PathBuf) -> Result<(), String> {
+    let readme = (readme.as_os_str() != "none").then_some(readme.as_path());
+    let (written, table) = figures::write_all(&fmu_dir, &out, readme)?;
     for path in written {
         println!("wrote {}", path.display());
     }
@@ -378,24 +391,74 @@ struct SimulateArgs {
     connect: Vec<String>,
 }
 
-fn write_result(table: &master::Table, output: Option<&Path>) -> Result<(), String> {
-    let csv = table.to_csv();
-    match output {
-        Some(path) => {
-            std::fs::write(path, csv).map_err(|e| format!("cannot write {}: {e}", path.display()))
+/// Runs what the arguments name, streaming its rows into `sink`.
+fn run_simulation(
+    args: &SimulateArgs,
+    options: &Options,
+    sink: &mut dyn master::RowSink,
+) -> Result<(), String> {
+    match (&args.system, args.fmus.as_slice()) {
+        (Some(name), []) => {
+            if name != "pendulum-lqr" {
+                return Err(format!(
+                    "unknown system \"{name}\" (the built-in one is pendulum-lqr)"
+                ));
+            }
+            if !args.connect.is_empty() {
+                return Err("--system takes no --connect (its connections are built in)".into());
+            }
+            master::simulate_system_to(&System::pendulum_lqr(&args.fmu_dir), options, sink)
         }
-        None => {
-            use std::io::Write;
-            std::io::stdout()
-                .lock()
-                .write_all(csv.as_bytes())
-                .map_err(|e| format!("cannot write to stdout: {e}"))
+        (Some(_), _) => Err("--system takes no FMU files".into()),
+        (None, []) => Err("give an FMU file (or --system pendulum-lqr)".into()),
+        (None, [one]) if args.connect.is_empty() && one.ends_with(".ssp") => {
+            master::ssp::simulate_ssp_to(Path::new(one), options, sink)
+        }
+        (None, [one]) if args.connect.is_empty() && !one.contains('=') => {
+            master::simulate_fmu_to(Path::new(one), options, sink)
+        }
+        (None, many) => {
+            let connections = args
+                .connect
+                .iter()
+                .map(|c| Connection::parse(c))
+                .collect::<Result<Vec<_>, _>>()?;
+            let system = System {
+                components: many.iter().map(|a| component(a)).collect(),
+                connections,
+            };
+            master::simulate_system_to(&system, options, sink)
         }
     }
 }
 
+/// The CSV writer of `simulate`: to the file `output` (opened at the first row) or stdout.
+fn csv_writer(output: Option<&Path>) -> master::CsvWriter<Box<dyn std::io::Write>> {
+    use std::io::BufWriter;
+    const BUFFER: usize = 1 << 16;
+    match output {
+        Some(path) => {
+            let (path, what) = (path.to_path_buf(), path.display().to_string());
+            master::CsvWriter::new(
+                move || {
+                    let file = std::fs::File::create(&path)?;
+                    Ok(Box::new(BufWriter::with_capacity(BUFFER, file)) as Box<dyn std::io::Write>)
+                },
+                &what,
+            )
+        }
+        None => master::CsvWriter::new(
+            || {
+                let out = std::io::stdout().lock();
+                Ok(Box::new(BufWriter::with_capacity(BUFFER, out)) as Box<dyn std::io::Write>)
+            },
+            "stdout",
+        ),
+    }
+}
+
 fn simulate(args: SimulateArgs) -> Result<(), String> {
-    let mut options = args.options;
+    let mut options = args.options.clone();
     for s in &args.set {
         let (name, value) = s
             .split_once('=')
@@ -408,63 +471,51 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
         options.input = Some(InputTable::read(path)?);
     }
     options.progress = std::io::stderr().is_terminal();
-    let result = match (&args.system, args.fmus.as_slice()) {
-        (Some(name), []) => {
-            if name != "pendulum-lqr" {
-                return Err(format!(
-                    "unknown system \"{name}\" (the built-in one is pendulum-lqr)"
-                ));
-            }
-            if !args.connect.is_empty() {
-                return Err("--system takes no --connect (its connections are built in)".into());
-            }
-            master::simulate_system(&System::pendulum_lqr(&args.fmu_dir), &options)
-        }
-        (Some(_), _) => return Err("--system takes no FMU files".into()),
-        (None, []) => return Err("give an FMU file (or --system pendulum-lqr)".into()),
-        (None, [one]) if args.connect.is_empty() && one.ends_with(".ssp") => {
-            master::ssp::simulate_ssp(Path::new(one), &options)
-        }
-        (None, [one]) if args.connect.is_empty() && !one.contains('=') => {
-            master::simulate_fmu(Path::new(one), &options)
-        }
-        (None, many) => {
-            let connections = args
-                .connect
-                .iter()
-                .map(|c| Connection::parse(c))
-                .collect::<Result<Vec<_>, _>>()?;
-            let system = System {
-                components: many.iter().map(|a| component(a)).collect(),
-                connections,
-            };
-            master::simulate_system(&system, &options)
-        }
-    };
+    let mut csv = csv_writer(args.output.as_deref());
+    let result = run_simulation(&args, &options, &mut csv).and(csv.flush());
     match result {
-        Ok(table) => write_result(&table, args.output.as_deref()),
-        Err(failure) => {
-            if let Some(partial) = &failure.partial {
-                if let Some(path) = &args.output {
-                    write_result(partial, Some(path))?;
-                    return Err(format!(
-                        "{} (the result up to there is in {})",
-                        failure.message,
-                        path.display()
-                    ));
-                }
-                write_result(partial, None)?;
+        // `simulate ... | head`: the reader has what it wanted; that ends the run, quietly.
+        Err(_) if csv.reader_gone() => Ok(()),
+        Err(message) if csv.rows() > 0 => {
+            let _ = csv.flush();
+            match &args.output {
+                Some(path) => Err(format!(
+                    "{message} (the result up to there is in {})",
+                    path.display()
+                )),
+                None => Err(message),
             }
-            Err(failure.message)
         }
+        other => other,
     }
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // A usage error is a bad input like any other: `error: ...` and exit 1 (clap's default
+        // is 2); --help and --version print and succeed.
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() {
+                ExitCode::FAILURE
+            } else {
+                ExitCode::SUCCESS
+            };
+        }
+    };
+    if !matches!(cli.command, Command::Export { .. }) {
+        // The commands that run simulations end them cleanly on SIGINT/SIGTERM (their loops
+        // check the flag); `export` keeps the default action, so Ctrl-C stops it at once.
+        master::interrupt::install();
+    }
     let result = match cli.command {
         Command::Export { out, library } => export(out, library),
-        Command::Figures { out, fmu_dir } => run_figures(out, fmu_dir),
+        Command::Figures {
+            out,
+            fmu_dir,
+            readme,
+        } => run_figures(out, fmu_dir, readme),
         Command::Simulate {
             fmus,
             set,
@@ -536,7 +587,11 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(message) => {
             eprintln!("error: {message}");
-            ExitCode::FAILURE
+            match master::interrupt::received() {
+                // As a shell reports a process ended by a signal: 128 + its number.
+                Some((signal, _)) => ExitCode::from(128 + signal as u8),
+                None => ExitCode::FAILURE,
+            }
         }
     }
 }

@@ -303,14 +303,50 @@ fn bad_systems_are_refused_with_a_reason() {
     assert!(err.message.contains("step"), "{}", err.message);
 }
 
+#[test]
+fn a_connection_from_anything_but_an_output_is_refused() {
+    // controller.x is an input, controller.q_x a parameter: neither carries a value to feed on.
+    for (source, causality) in [("controller.x", "input"), ("controller.q_x", "parameter")] {
+        let mut system = System::pendulum_lqr(fmu_dir());
+        system.connections.retain(|c| c.to.1 != "F");
+        system
+            .connections
+            .push(Connection::parse(&format!("{source}=plant.F")).expect("connection"));
+        let err = master::simulate_system(&system, &Options::default()).expect_err(source);
+        assert!(
+            err.message.contains("the source is not an output")
+                && err.message.contains(&format!("causality {causality}")),
+            "{source}: {}",
+            err.message
+        );
+    }
+    let dir = fmu_dir();
+    let controller = format!("controller={}", dir.join("LqrController.fmu").display());
+    let plant = format!("plant={}", dir.join("InvertedPendulum.fmu").display());
+    assert_fails_with(
+        &[
+            "simulate",
+            &controller,
+            &plant,
+            "--connect",
+            "controller.x=plant.F",
+        ],
+        "the source is not an output",
+    );
+}
+
 // ---------------------------------------------------------------------------------------------
 // The command line: exit status, messages, the CSV written.
 
-fn cli(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_pendulum-fmu"))
+fn cli_output(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_pendulum-fmu"))
         .args(args)
         .output()
-        .expect("run pendulum-fmu");
+        .expect("run pendulum-fmu")
+}
+
+fn cli(args: &[&str]) -> (bool, String, String) {
+    let out = cli_output(args);
     (
         out.status.success(),
         String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -433,6 +469,145 @@ fn cli_reports_a_broken_zip() {
     );
 }
 
+/// A fresh, empty directory for the temporary folders of the runs given `TMPDIR=` it.
+fn empty_tmpdir(name: &str) -> PathBuf {
+    let dir = scratch(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("tmpdir");
+    dir
+}
+
+fn entries(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .expect("read tmpdir")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect()
+}
+
+#[test]
+fn cli_refuses_a_truncated_binary_before_loading_it() {
+    // The FMU's .so cut to half its size: the loader would map past the end (SIGBUS).
+    let original = fmu("InvertedPendulum");
+    let mut source =
+        zip::ZipArchive::new(std::fs::File::open(&original).expect("fmu")).expect("zip");
+    let path = scratch("truncated-binary.fmu");
+    let mut zip = zip::ZipWriter::new(std::fs::File::create(&path).expect("create"));
+    for i in 0..source.len() {
+        let mut entry = source.by_index(i).expect("entry");
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut entry, &mut bytes).expect("read");
+        if entry.name().ends_with(".so") {
+            bytes.truncate(bytes.len() / 2);
+        }
+        zip.start_file(entry.name(), zip::write::SimpleFileOptions::default())
+            .expect("entry");
+        std::io::Write::write_all(&mut zip, &bytes).expect("write");
+    }
+    zip.finish().expect("finish");
+    let tmp = empty_tmpdir("tmp-truncated");
+    let out = Command::new(env!("CARGO_BIN_EXE_pendulum-fmu"))
+        .args(["simulate", path.to_str().expect("utf-8")])
+        .env("TMPDIR", &tmp)
+        .output()
+        .expect("run");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.starts_with("error: cannot load binaries/linux64/InvertedPendulum.so of ")
+            && stderr.contains("the file is truncated"),
+        "{stderr}"
+    );
+    assert_eq!(
+        entries(&tmp),
+        Vec::<String>::new(),
+        "the unpacked FMU is removed"
+    );
+}
+
+#[test]
+fn sigterm_ends_a_run_cleanly_with_the_rows_so_far() {
+    let path = fmu("InvertedPendulumLqr");
+    let tmp = empty_tmpdir("tmp-sigterm");
+    let csv = scratch("sigterm.csv");
+    let child = Command::new(env!("CARGO_BIN_EXE_pendulum-fmu"))
+        .args([
+            "simulate",
+            path.to_str().expect("utf-8"),
+            "--stop-time",
+            "1e7",
+        ])
+        .args(["--step", "0.001", "--output", csv.to_str().expect("utf-8")])
+        .env("TMPDIR", &tmp)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    // The rows are streamed: they appear in the file while the run goes on (which would take
+    // hours); once there are some, SIGTERM.
+    let rows_so_far =
+        || std::fs::read(&csv).map_or(0, |b| b.iter().filter(|&&c| c == b'\n').count());
+    for _ in 0..3000 {
+        if rows_so_far() > 10_000 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(rows_so_far() > 10_000, "no rows written while running");
+    assert!(!entries(&tmp).is_empty(), "the run is still going");
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .expect("kill");
+    assert!(killed.success());
+    let out = child.wait_with_output().expect("wait");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(128 + 15), "{stderr}");
+    assert!(
+        stderr.starts_with("error: interrupted by SIGTERM at t = "),
+        "{stderr}"
+    );
+    assert_eq!(
+        entries(&tmp),
+        Vec::<String>::new(),
+        "the unpacked FMU is removed"
+    );
+    let text = std::fs::read_to_string(&csv).expect("the rows so far");
+    let rows: Vec<&str> = text.lines().collect();
+    assert!(rows.len() > 10_000, "{} rows", rows.len());
+    let last = rows[rows.len() - 1];
+    assert_eq!(
+        last.split(',').count(),
+        rows[0].split(',').count(),
+        "the last row is whole: {last}"
+    );
+}
+
+#[test]
+fn cli_ends_quietly_when_its_reader_goes_away() {
+    // `simulate ... | head -1`: the reader takes the header and closes the pipe.
+    let path = fmu("InvertedPendulumLqr");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pendulum-fmu"))
+        .args([
+            "simulate",
+            path.to_str().expect("utf-8"),
+            "--stop-time",
+            "100",
+        ])
+        .args(["--step", "0.001"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    let mut stdout = std::io::BufReader::new(child.stdout.take().expect("stdout"));
+    let mut header = String::new();
+    std::io::BufRead::read_line(&mut stdout, &mut header).expect("read");
+    assert!(header.starts_with("\"time\","), "{header}");
+    drop(stdout);
+    let out = child.wait_with_output().expect("wait");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert_eq!(stderr, "", "nothing to say");
+}
+
 #[test]
 fn cli_reports_a_zip_that_is_not_an_fmu() {
     let path = scratch("not-an-fmu.fmu");
@@ -463,6 +638,65 @@ fn cli_reports_an_fmu_without_a_linux_binary() {
         &["simulate", path.to_str().expect("utf-8")],
         "binaries/linux64/LqrController.so is missing",
     );
+}
+
+/// The exit code and stderr of a run.
+fn cli_status(args: &[&str]) -> (Option<i32>, String) {
+    let out = cli_output(args);
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn cli_takes_negative_numbers_as_values() {
+    let path = fmu("InvertedPendulumLqr");
+    let p = path.to_str().expect("utf-8 path");
+    let (ok, stdout, stderr) = cli(&[
+        "simulate",
+        p,
+        "--start-time",
+        "-1",
+        "--stop-time",
+        "-0.5",
+        "--step",
+        "0.25",
+    ]);
+    assert!(ok, "{stderr}");
+    let times: Vec<&str> = stdout
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap_or(""))
+        .collect();
+    assert_eq!(times, ["-1", "-0.75", "-0.5"], "{stdout}");
+    // A negative value the command refuses is refused for what it is, with exit 1.
+    for (args, needle) in [
+        (vec!["--stop-time", "-1"], "the stop time (-1) must be"),
+        (
+            vec!["--step", "-0.01"],
+            "the communication step (-0.01) must be positive",
+        ),
+        (
+            vec!["--start-time", "-1", "--stop-time", "-2"],
+            "the stop time (-2) must be",
+        ),
+    ] {
+        let (code, stderr) = cli_status(&[&["simulate", p][..], &args].concat());
+        assert_eq!(code, Some(1), "{args:?}: {stderr}");
+        assert!(
+            stderr.starts_with("error: ") && stderr.contains(needle),
+            "{args:?}: {stderr}"
+        );
+    }
+    for option in ["--grid", "--threads", "--samples", "--seed"] {
+        let (code, stderr) = cli_status(&["sweep", option, "-1"]);
+        assert_eq!(code, Some(1), "{option}: {stderr}");
+        assert!(
+            stderr.starts_with("error: invalid value '-1' for '") && !stderr.contains("-- -1"),
+            "{option}: {stderr}"
+        );
+    }
 }
 
 #[test]

@@ -9,6 +9,7 @@
 //! Only the CLI and the tests use this module (it loads the exported `.fmu` files).
 
 pub mod cross_check;
+pub mod readme;
 pub mod svg;
 
 use crate::master::{self, Options, System, Table};
@@ -26,6 +27,8 @@ pub struct PaperFigure {
     pub title: &'static str,
     pub model: &'static str,
     pub set: &'static [(&'static str, f64)],
+    /// The communication step of the run, which is the spacing of the plotted points.
+    pub step: f64,
 }
 
 /// Figures 4–8 with the captions' values (MODEL.md notes which values each printed figure
@@ -45,6 +48,7 @@ pub fn paper_figures() -> Vec<PaperFigure> {
                 ("c", 0.0),
                 ("h", 0.001),
             ],
+            step: STEP,
         },
         PaperFigure {
             name: "figure5",
@@ -58,6 +62,7 @@ pub fn paper_figures() -> Vec<PaperFigure> {
                 ("c", 0.1),
                 ("h", 0.001),
             ],
+            step: STEP,
         },
         PaperFigure {
             name: "figure6",
@@ -71,6 +76,7 @@ pub fn paper_figures() -> Vec<PaperFigure> {
                 ("q_x", 0.0),
                 ("r", 1.0),
             ],
+            step: STEP,
         },
         PaperFigure {
             name: "figure7",
@@ -84,9 +90,11 @@ pub fn paper_figures() -> Vec<PaperFigure> {
                 ("q_x", 1.0),
                 ("r", 1.0),
             ],
+            step: STEP,
         },
         PaperFigure {
             name: "figure8",
+            // Drawn from every RK2 step (0.001 s): at 0.01 s the 4 Hz spin is visibly jagged.
             title: "Figure 8: LQR, Q = I, R = 1, theta(0) = 1.5: the linear controller fails",
             model: "InvertedPendulumLqr",
             set: &[
@@ -97,6 +105,7 @@ pub fn paper_figures() -> Vec<PaperFigure> {
                 ("q_x", 1.0),
                 ("r", 1.0),
             ],
+            step: 0.001,
         },
     ]
 }
@@ -106,6 +115,10 @@ pub fn paper_figures() -> Vec<PaperFigure> {
 pub struct FigureRun {
     pub table: Table,
     pub failure: Option<String>,
+    /// For a figure drawn from a finer step than the default experiment's ([`STEP`]) that ends
+    /// early: where the run at [`STEP`] ends (a diverging state amplifies the rounding of the
+    /// two grids, so the two end at different times).
+    pub end_at_default_step: Option<f64>,
 }
 
 fn options(set: &[(&str, f64)], step: f64, outputs: &[&str]) -> Options {
@@ -122,22 +135,37 @@ fn options(set: &[(&str, f64)], step: f64, outputs: &[&str]) -> Options {
     }
 }
 
-/// Runs `figure` with the FMU in `fmu_dir`, recording x, theta and F.
-pub fn run_figure(figure: &PaperFigure, fmu_dir: &Path) -> Result<FigureRun, String> {
+/// `figure`'s run with communication step `step`: the table, and the FMU's message if it
+/// stopped early.
+fn run_with_step(
+    figure: &PaperFigure,
+    fmu_dir: &Path,
+    step: f64,
+) -> Result<(Table, Option<String>), String> {
     let fmu = fmu_dir.join(format!("{}.fmu", figure.model));
-    match master::simulate_fmu(&fmu, &options(figure.set, STEP, &["x", "theta", "F"])) {
-        Ok(table) => Ok(FigureRun {
-            table,
-            failure: None,
-        }),
+    match master::simulate_fmu(&fmu, &options(figure.set, step, &["x", "theta", "F"])) {
+        Ok(table) => Ok((table, None)),
         Err(f) => match f.partial {
-            Some(table) if table.times.len() > 1 => Ok(FigureRun {
-                table,
-                failure: Some(f.message),
-            }),
+            Some(table) if table.times.len() > 1 => Ok((table, Some(f.message))),
             _ => Err(format!("{}: {}", figure.name, f.message)),
         },
     }
+}
+
+/// Runs `figure` with the FMU in `fmu_dir`, recording x, theta and F.
+pub fn run_figure(figure: &PaperFigure, fmu_dir: &Path) -> Result<FigureRun, String> {
+    let (table, failure) = run_with_step(figure, fmu_dir, figure.step)?;
+    let end_at_default_step = if failure.is_some() && figure.step != STEP {
+        let (coarse, _) = run_with_step(figure, fmu_dir, STEP)?;
+        coarse.times.last().copied()
+    } else {
+        None
+    };
+    Ok(FigureRun {
+        table,
+        failure,
+        end_at_default_step,
+    })
 }
 
 fn col(table: &Table, name: &str) -> Vec<f64> {
@@ -167,11 +195,13 @@ pub fn figure_svg(figure: &PaperFigure, run: &FigureRun) -> String {
         note = Some(if n < t.len() {
             let shown = t[n.saturating_sub(1)];
             format!(
-                "Diverges: plotted up to t = {shown:.2} s (|x| > {CUT_X} m or |theta| > {CUT_THETA} rad after it); the FMU stops at t = {last:.2} s."
+                "Diverges: plotted up to t = {shown:.2} s (|x| > {CUT_X} m or |theta| > {CUT_THETA} rad after it); the FMU stops at t = {}.",
+                readme::stop_times(run)
             )
         } else {
             format!(
-                "The FMU stops at t = {last:.2} s: {}",
+                "The FMU stops at t = {} s: {}",
+                readme::time(last),
                 message.lines().next().unwrap_or("")
             )
         });
@@ -380,24 +410,27 @@ pub fn cosim_svg(c: &CosimComparison) -> String {
 }
 
 /// Runs everything and writes `figure4.svg` … `figure8.svg`, `cosim_error.svg` and
-/// `cosim_error.md` into `out`; returns the paths and the error table.
-pub fn write_all(fmu_dir: &Path, out: &Path) -> Result<(Vec<PathBuf>, String), String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    let write = |name: &str, text: &str| -> Result<PathBuf, String> {
-        let path = out.join(name);
-        std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-        Ok(path)
-    };
-    let mut written = Vec::new();
+/// `cosim_error.md` into `out`, and rewrites the generated blocks of `readme` (see [`readme`])
+/// when given; returns the paths and the error table. Everything is computed before anything is
+/// written: a run that fails (no FMUs in `fmu_dir`) leaves `out` as it was, and does not create
+/// it.
+pub fn write_all(
+    fmu_dir: &Path,
+    out: &Path,
+    readme: Option<&Path>,
+) -> Result<(Vec<PathBuf>, String), String> {
+    let mut files: Vec<(PathBuf, String)> = Vec::new();
+    let mut runs = Vec::new();
     for figure in paper_figures() {
         let run = run_figure(&figure, fmu_dir)?;
-        written.push(write(
-            &format!("{}.svg", figure.name),
-            &figure_svg(&figure, &run),
-        )?);
+        files.push((
+            out.join(format!("{}.svg", figure.name)),
+            figure_svg(&figure, &run),
+        ));
+        runs.push((figure, run));
     }
     let comparison = cosim_comparison(fmu_dir)?;
-    written.push(write("cosim_error.svg", &cosim_svg(&comparison))?);
+    files.push((out.join("cosim_error.svg"), cosim_svg(&comparison)));
     let table = cosim_table(&comparison.rows);
     let md = format!(
         "# Co-simulation error (generated by `pendulum-fmu figures`)\n\n\
@@ -406,6 +439,19 @@ pub fn write_all(fmu_dir: &Path, out: &Path) -> Result<(Vec<PathBuf>, String), S
          `InvertedPendulumLqr` (control law at every RK2 stage). Maximum absolute differences at \
          the co-simulation's communication points; both integrate with h = 0.001 s.\n\n{table}"
     );
-    written.push(write("cosim_error.md", &md)?);
+    files.push((out.join("cosim_error.md"), md));
+    if let Some(path) = readme {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        let text = readme::rewrite(&text, &readme::blocks(&runs, &table))
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        files.push((path.to_path_buf(), text));
+    }
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let mut written = Vec::new();
+    for (path, text) in files {
+        std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        written.push(path);
+    }
     Ok((written, table))
 }
