@@ -163,6 +163,10 @@ enum Command {
         /// Do not run: draw --map from this sweep CSV (from this command or from Dask).
         #[arg(long)]
         from_csv: Option<PathBuf>,
+        /// Write this run's results into the README block `<!-- sweep:PRESET -->` of this file
+        /// (presets roa and sampled).
+        #[arg(long)]
+        readme: Option<PathBuf>,
     },
 }
 
@@ -183,6 +187,7 @@ struct SweepArgs {
     map: Option<PathBuf>,
     plan: Option<PathBuf>,
     from_csv: Option<PathBuf>,
+    readme: Option<PathBuf>,
 }
 
 fn write_file(path: &std::path::Path, text: &str) -> Result<(), String> {
@@ -275,6 +280,20 @@ fn sweep(args: SweepArgs) -> Result<(), String> {
     if let Some(plan) = &args.plan {
         return write_file(plan, &sweep::plan_json(&spec));
     }
+    let readme_block = match (&args.readme, &args.preset) {
+        (None, _) => None,
+        (Some(path), Some(p))
+            if sweep::readme::PRESETS.contains(&p.as_str()) && args.vary.is_empty() =>
+        {
+            Some((path, p))
+        }
+        _ => {
+            return Err(format!(
+                "--readme needs an unchanged preset ({})",
+                sweep::readme::PRESETS.join(", ")
+            ))
+        }
+    };
     let threads = args
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -309,6 +328,10 @@ fn sweep(args: SweepArgs) -> Result<(), String> {
             &map,
             &sweep::map::svg(&map_title(runs.len()), &names, &runs, spec.mark.as_ref()),
         )?;
+    }
+    if let Some((path, preset)) = readme_block {
+        sweep::readme::write(path, preset, &spec, &runs)?;
+        println!("wrote the block sweep:{preset} of {}", path.display());
     }
     Ok(())
 }
@@ -564,6 +587,7 @@ fn main() -> ExitCode {
             map,
             plan,
             from_csv,
+            readme,
         } => sweep(SweepArgs {
             preset,
             grid,
@@ -581,6 +605,7 @@ fn main() -> ExitCode {
             map,
             plan,
             from_csv,
+            readme,
         }),
     };
     match result {

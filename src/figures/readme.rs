@@ -172,10 +172,20 @@ pub(crate) fn wrap(text: &str, width: usize) -> String {
 
 /// `text` with the content of each marked block replaced; every block must be there.
 pub fn rewrite(text: &str, blocks: &[(String, String)]) -> Result<String, String> {
+    rewrite_blocks(text, "figures", blocks)
+}
+
+/// `text` with the content of each block `<!-- KIND:NAME -->` replaced (`kind`: the command that
+/// writes it, `figures` or `sweep`); every block must be there.
+pub(crate) fn rewrite_blocks(
+    text: &str,
+    kind: &str,
+    blocks: &[(String, String)],
+) -> Result<String, String> {
     let mut out = text.to_string();
     for (name, content) in blocks {
-        let open = format!("<!-- figures:{name} -->\n");
-        let close = format!("<!-- /figures:{name} -->");
+        let open = format!("<!-- {kind}:{name} -->\n");
+        let close = format!("<!-- /{kind}:{name} -->");
         let start = out
             .find(&open)
             .ok_or_else(|| format!("no line `{}`", open.trim_end()))?

@@ -104,6 +104,26 @@ fn fitted_text(
     );
 }
 
+/// The start of an SVG document of `width` x `height` pixels: its `<title>`, a white background
+/// and `title` centred at the top, fitted to the canvas (the figures' and the sweep maps').
+pub(crate) fn header(title: &str, width: f64, height: f64) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" font-family="sans-serif" font-size="12">"#
+    );
+    let _ = writeln!(out, "<title>{}</title>", escape(title));
+    let _ = writeln!(out, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    fitted_text(
+        &mut out,
+        "title",
+        (width / 2.0, 24.0, "middle"),
+        (15.0, width - 20.0),
+        title,
+    );
+    out
+}
+
 /// Where the panels go: the shared time axis and the pixel width of the plotting area.
 struct Layout {
     t0: f64,
@@ -301,20 +321,7 @@ pub fn plot(title: &str, panels: &[Panel], note: Option<&str>) -> String {
         t1,
         plot_w: WIDTH - LEFT - RIGHT,
     };
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{WIDTH}" height="{height}" viewBox="0 0 {WIDTH} {height}" font-family="sans-serif" font-size="12">"#
-    );
-    let _ = writeln!(out, "<title>{}</title>", escape(title));
-    let _ = writeln!(out, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    fitted_text(
-        &mut out,
-        "title",
-        (WIDTH / 2.0, 24.0, "middle"),
-        (15.0, WIDTH - 20.0),
-        title,
-    );
+    let mut out = header(title, WIDTH, height);
     for (i, panel) in panels.iter().enumerate() {
         draw_panel(&mut out, &layout, panel, i, i + 1 == panels.len());
     }

@@ -7,6 +7,7 @@
 //! axis columns, then `outcome`, `t_end`, `x_end`, `theta_end`.
 
 pub mod map;
+pub mod readme;
 
 use crate::master::{simulate_loaded, Connection, Fmu, Options, System};
 use std::path::{Path, PathBuf};

@@ -4,8 +4,10 @@ the physics; a failing run is recorded and the sweep goes on."""
 
 import csv
 import importlib.util
+import re
 import subprocess
 import sys
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
@@ -130,3 +132,50 @@ def test_sampled_control_shrinks_the_region_as_the_communication_step_grows(tmp_
                           "--set", "x=0", "--set", "x_dot=0", name="continuous.csv")
     boundary = max(theta for (theta,), o in continuous if o == "balanced")
     assert abs(largest_balanced(steps[0]) - boundary) <= 3.0 / 12 + 1e-12, (largest_balanced(steps[0]), boundary)
+
+
+# The maps of the README and what it says of them: its `sweep ... --readme README.md` commands, run
+# again on a copy of the README into a temporary folder, must reproduce both.
+SVG = "{http://www.w3.org/2000/svg}"
+
+
+@pytest.fixture(scope="module")
+def fresh_maps(tmp_path_factory):
+    d = tmp_path_factory.mktemp("maps")
+    readme = (ROOT / "README.md").read_text()
+    (d / "README.md").write_text(readme)
+    commands = re.findall(r"^cargo run --release -- (sweep .*--readme README\.md)", readme, re.M)
+    assert len(commands) == 2, commands
+    for command in commands:
+        args = command.split("#")[0].replace("docs/", f"{d}/").replace("README.md", str(d / "README.md")).split()
+        run = subprocess.run([str(CLI), *args, "--fmu-dir", str(ROOT / "target" / "fmu"), "--output", str(d / "sweep.csv")],
+                             capture_output=True, text=True, cwd=ROOT, timeout=300)
+        assert run.returncode == 0, run.stdout + run.stderr
+    return d
+
+
+def test_readme_sweep_numbers_are_those_of_a_fresh_run(fresh_maps):
+    committed = (ROOT / "README.md").read_text()
+    assert sorted(re.findall(r"^<!-- sweep:(\w+) -->$", committed, re.M)) == ["roa", "sampled"]
+    assert (fresh_maps / "README.md").read_text() == committed, \
+        "the README's sweep numbers are stale: run its `sweep ... --readme README.md` commands"
+
+
+@pytest.mark.parametrize("name", ["roa", "sampled"])
+def test_docs_maps_are_those_of_a_fresh_run(fresh_maps, name):
+    assert (ROOT / "docs" / f"{name}.svg").read_text() == (fresh_maps / f"{name}.svg").read_text(), \
+        f"docs/{name}.svg is stale: run the README's `sweep --preset {name}` command"
+
+
+@pytest.mark.parametrize("name", ["roa", "sampled"])
+def test_maps_have_labelled_ticks_named_axes_and_their_title_inside(fresh_maps, name):
+    root = ET.parse(fresh_maps / f"{name}.svg").getroot()
+    texts = lambda cls: [t for t in root.iter(f"{SVG}text") if t.get("class") == cls]
+    assert len(texts("xtick")) >= 4 and len(texts("ytick")) >= 4, name
+    labels = [t.text for t in texts("xlabel") + texts("ylabel")]
+    assert labels == {"roa": ["theta0 (rad)", "theta_dot0 (rad/s)"], "sampled": ["theta0 (rad)", "H (s)"]}[name]
+    width = float(root.get("width"))
+    [title] = texts("title")
+    extent = 0.6 * float(title.get("font-size")) * len(title.text)
+    assert title.get("text-anchor") == "middle"
+    assert 0 <= float(title.get("x")) - extent / 2 and float(title.get("x")) + extent / 2 <= width, title.text
