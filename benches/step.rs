@@ -17,7 +17,7 @@ mod support;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use pendulum_fmu::fmi2::Model;
-use pendulum_fmu::models::closed_loop::InvertedPendulumLqr;
+use pendulum_fmu::models::inverted_pendulum_lqr::InvertedPendulumLqr;
 use pendulum_fmu::physics::cartpole::{CartPole, DrivenCartPole, State};
 use pendulum_fmu::physics::lqr::{design_gain_schedule, LqrDesign, LqrFeedback};
 use pendulum_fmu::physics::rk2::rk2_midpoint_step;

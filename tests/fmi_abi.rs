@@ -79,11 +79,7 @@ fn model_description_agrees_with_the_generated_code() {
         );
 
         let xml_vars = model.variables();
-        let code_vars = match model {
-            Model::InvertedPendulum => inverted_pendulum::VARIABLES,
-            Model::LqrController => lqr_controller::VARIABLES,
-            Model::InvertedPendulumLqr => inverted_pendulum_lqr::VARIABLES,
-        };
+        let code_vars = model.info().variables;
         assert_eq!(
             xml_vars.len(),
             code_vars.len(),

@@ -810,6 +810,16 @@ fn configure(fmu: &Fmu, variant: usize) {
         Model::InvertedPendulumLqr => {
             fmu.set_reals(&[(m.vr("theta"), 0.3 + 0.1 * v), (m.vr("x_ref"), v)])
         }
+        // Any other model: every exact start value moved by 5 % per variant.
+        _ => {
+            let moved: Vec<(u32, f64)> = m
+                .variables()
+                .iter()
+                .filter(|x| x.initial.as_deref() == Some("exact"))
+                .filter_map(|x| Some((x.value_reference, x.start? * (1.0 + 0.05 * v))))
+                .collect();
+            fmu.set_reals(&moved)
+        }
     };
     assert_eq!(status, fmi2OK);
 }

@@ -46,12 +46,16 @@ fn to_init(f: &Fmu) {
     assert_eq!(f.enter_init(), fmi2OK);
 }
 
-/// The last output of each model that has no start value (calculated), and a fixed parameter.
-fn calculated_output(model: Model) -> &'static str {
-    match model {
-        Model::InvertedPendulum | Model::InvertedPendulumLqr => "E",
-        Model::LqrController => "F",
-    }
+/// The last output of a model that has no start value (calculated): `E` of the plants, `F` of
+/// the controller.
+fn calculated_output(model: Model) -> String {
+    model
+        .variables()
+        .into_iter()
+        .rev()
+        .find(|v| v.causality == "output" && v.start.is_none())
+        .unwrap_or_else(|| panic!("{model:?} has no calculated output"))
+        .name
 }
 
 #[test]
@@ -94,6 +98,7 @@ fn calls_out_of_order_are_refused_and_named() {
         });
         // A calculated output, in every state where fmi2SetReal is allowed at all.
         let output = calculated_output(model);
+        let output = output.as_str();
         refused(model, "fmi2SetReal", |f| f.set(output, 1.0));
         refused(model, "fmi2SetReal", |f| {
             to_init(f);
@@ -840,11 +845,14 @@ fn set_real_of_time_is_refused_and_changes_nothing() {
         }),
     ];
     for model in MODELS {
-        let input = match model {
-            Model::InvertedPendulum => "F",
-            Model::LqrController => "x_ref",
-            Model::InvertedPendulumLqr => "F_disturbance",
-        };
+        // The last input: `F` of the plant, `x_ref` of the controller, `F_disturbance` of the loop.
+        let input = &model
+            .variables()
+            .into_iter()
+            .rev()
+            .find(|v| v.causality == "input")
+            .unwrap_or_else(|| panic!("{model:?} has no input"))
+            .name;
         for (state, to) in reach {
             let fmu = Fmu::new(model);
             to(&fmu);

@@ -70,7 +70,8 @@ cargo build --release --all-targets
 
 banner "cargo run --release -- export"
 cargo run --release -- export
-for model in InvertedPendulum LqrController InvertedPendulumLqr; do
+for description in modelDescription/*.xml; do
+    model=$(basename "$description" .xml)
     if [[ ! -f "target/fmu/$model.fmu" ]]; then
         echo "error: export did not write target/fmu/$model.fmu" >&2
         false

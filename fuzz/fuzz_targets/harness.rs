@@ -60,7 +60,7 @@ pub fn callbacks() -> fmi2CallbackFunctions {
     }
 }
 
-/// A new instance of model `which % 3` (Model Exchange when bit 7 of `which` is set), or NULL.
+/// A new instance of model `which % REGISTRY.len()` (REGISTRY order: sorted by name) (Model Exchange when bit 7 of `which` is set), or NULL.
 pub fn instantiate(which: u8, functions: &fmi2CallbackFunctions) -> fmi2Component {
     let info = REGISTRY[which as usize % REGISTRY.len()].info;
     let guid = CString::new(info.guid).expect("GUID");

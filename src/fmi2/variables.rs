@@ -53,6 +53,9 @@ pub struct ModelInfo {
     pub default_start_time: f64,
     pub default_stop_time: f64,
     pub default_step_size: f64,
+    /// The model's own part of its `documentation/index.html` (HTML, from
+    /// `modelDescription/<Model>.html`).
+    pub documentation_html: &'static str,
     /// Whether the description declares Model Exchange.
     pub model_exchange: bool,
     /// Value references of the continuous states, in the order of `derivatives`.

@@ -1,37 +1,19 @@
-//! The three FMUs, each a handful of hooks over [`crate::physics`] and the variables generated
-//! from `modelDescription/*.xml`.
+//! The FMUs, each a handful of hooks over [`crate::physics`] and the variables generated from
+//! `modelDescription/*.xml`: a model is its XML, its documentation page beside it and its hooks
+//! file here (see the README, "Adding a model").
 
-pub mod closed_loop;
-pub mod controller;
 pub mod documentation;
-pub mod pendulum;
 
-mod generated {
-    include!(concat!(env!("OUT_DIR"), "/model_descriptions.rs"));
-}
-pub use generated::{inverted_pendulum, inverted_pendulum_lqr, lqr_controller};
+// One module per `modelDescription/<Model>.xml`, named in snake case (`inverted_pendulum`): its
+// generated variables, start values and `INFO`, with the model's hooks (`src/models/<model>.rs`)
+// as a child module whose items it re-exports; then `REGISTRY` and `MODEL_IDENTIFIERS`.
+include!(concat!(env!("OUT_DIR"), "/model_descriptions.rs"));
 
 use crate::fmi2::ModelFactory;
 use crate::physics::cartpole::CartPole;
 use crate::physics::cartpole::State;
 use crate::physics::lqr::{design_gain_schedule, GainSchedule, LqrDesign};
 use crate::physics::rk2::{rk2_midpoint_step, VectorField};
-
-/// Every FMU this library serves; `fmi2Instantiate` picks one by GUID.
-pub static REGISTRY: &[ModelFactory] = &[
-    ModelFactory {
-        info: &inverted_pendulum::INFO,
-        create: || Box::new(pendulum::InvertedPendulum::default()),
-    },
-    ModelFactory {
-        info: &lqr_controller::INFO,
-        create: || Box::new(controller::LqrController::default()),
-    },
-    ModelFactory {
-        info: &inverted_pendulum_lqr::INFO,
-        create: || Box::new(closed_loop::InvertedPendulumLqr::default()),
-    },
-];
 
 /// The model of this identifier, if the library has it.
 pub fn find(model_identifier: &str) -> Option<&'static ModelFactory> {
@@ -337,6 +319,85 @@ mod tests {
         };
         assert!(last > 0.0 && last < 2.0);
         assert!(w.iter().all(|x| x.is_finite()));
+    }
+
+    /// The one list of models: the registry is `modelDescription/*.xml`, sorted by name (the rule
+    /// the Python tests follow too, reading the directory themselves).
+    #[test]
+    fn the_registry_is_the_model_description_directory() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("modelDescription");
+        let mut on_disk: Vec<String> = std::fs::read_dir(&dir)
+            .expect("modelDescription/")
+            .map(|e| e.expect("entry").path())
+            .filter(|p| p.extension().is_some_and(|e| e == "xml"))
+            .map(|p| p.file_stem().expect("stem").to_string_lossy().into_owned())
+            .collect();
+        on_disk.sort();
+        assert_eq!(MODEL_IDENTIFIERS, on_disk.as_slice());
+        let registered: Vec<&str> = REGISTRY.iter().map(|f| f.info.model_identifier).collect();
+        assert_eq!(registered, MODEL_IDENTIFIERS);
+        for (i, a) in REGISTRY.iter().enumerate() {
+            assert!(
+                a.info.documentation_html.contains("<h2>"),
+                "{}",
+                a.info.model_identifier
+            );
+            for b in &REGISTRY[i + 1..] {
+                assert_ne!(a.info.documentation_html, b.info.documentation_html);
+            }
+        }
+    }
+
+    /// The model files are compiled through a generated `#[path]` module, which `cargo fmt` does
+    /// not follow: they are checked here instead.
+    #[test]
+    fn the_model_files_are_formatted() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let files: Vec<std::path::PathBuf> = MODEL_IDENTIFIERS
+            .iter()
+            .map(|m| {
+                root.join("src/models")
+                    .join(format!("{}.rs", snake_case_of(m)))
+            })
+            .collect();
+        let run = std::process::Command::new("rustfmt")
+            .args(["--check", "--edition", "2021"])
+            .args(&files)
+            .output()
+            .expect("rustfmt (rustup component add rustfmt)");
+        assert!(
+            run.status.success(),
+            "run `rustfmt --edition 2021 src/models/*.rs`:\n{}",
+            String::from_utf8_lossy(&run.stdout)
+        );
+    }
+
+    /// `InvertedPendulumLqr` -> `inverted_pendulum_lqr`, as build.rs names the modules and files.
+    fn snake_case_of(model: &str) -> String {
+        let mut out = String::new();
+        for (i, c) in model.chars().enumerate() {
+            if c.is_ascii_uppercase() && i > 0 {
+                out.push('_');
+            }
+            out.push(c.to_ascii_lowercase());
+        }
+        out
+    }
+
+    /// The shipped descriptions are a contract (names, value references, defaults): the GUID is a
+    /// hash of the source, so these pin the XML of each FMU byte for byte.
+    #[test]
+    fn the_shipped_model_descriptions_are_unchanged() {
+        for (model, guid) in [
+            ("InvertedPendulum", "{f40f863b-7d72-01c6-1a82-f5604161e9e3}"),
+            ("LqrController", "{4e6e68aa-8e7d-0b7e-e39c-5a772e60f02a}"),
+            (
+                "InvertedPendulumLqr",
+                "{ca3dca2c-0e43-6def-264b-db61508b888d}",
+            ),
+        ] {
+            assert_eq!(find(model).map(|f| f.info.guid), Some(guid), "{model}");
+        }
     }
 
     #[test]

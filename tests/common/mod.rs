@@ -33,6 +33,8 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
 
+// For the model-specific tests (not every test binary uses them).
+#[allow(unused_imports)]
 pub use pendulum_fmu::models::{inverted_pendulum, inverted_pendulum_lqr, lqr_controller};
 
 // ---------------------------------------------------------------------------------------------
@@ -518,44 +520,61 @@ pub fn callbacks(env: fmi2ComponentEnvironment) -> fmi2CallbackFunctions {
 }
 
 // ---------------------------------------------------------------------------------------------
-// The three models.
+// The models: one per `modelDescription/*.xml`, from the list build.rs generates.
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Model {
-    InvertedPendulum,
-    LqrController,
-    InvertedPendulumLqr,
+/// One model of the library, by identifier. The named ones are those model-specific tests use; the
+/// tests that hold for every model iterate [`MODELS`], so a new model is tested the day it is added.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub struct Model {
+    identifier: &'static str,
 }
 
-pub const MODELS: [Model; 3] = [
-    Model::InvertedPendulum,
-    Model::LqrController,
-    Model::InvertedPendulumLqr,
-];
+impl std::fmt::Debug for Model {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.identifier)
+    }
+}
+
+/// Every model the library serves, in registry order.
+pub const MODELS: [Model; pendulum_fmu::models::MODEL_IDENTIFIERS.len()] = {
+    let ids = pendulum_fmu::models::MODEL_IDENTIFIERS;
+    let mut models = [Model { identifier: "" }; pendulum_fmu::models::MODEL_IDENTIFIERS.len()];
+    let mut i = 0;
+    while i < ids.len() {
+        models[i] = Model { identifier: ids[i] };
+        i += 1;
+    }
+    models
+};
 
 impl Model {
+    pub const InvertedPendulum: Model = Model {
+        identifier: "InvertedPendulum",
+    };
+    pub const LqrController: Model = Model {
+        identifier: "LqrController",
+    };
+    pub const InvertedPendulumLqr: Model = Model {
+        identifier: "InvertedPendulumLqr",
+    };
+
     pub fn identifier(self) -> &'static str {
-        match self {
-            Model::InvertedPendulum => "InvertedPendulum",
-            Model::LqrController => "LqrController",
-            Model::InvertedPendulumLqr => "InvertedPendulumLqr",
-        }
+        self.identifier
+    }
+
+    /// What the library knows of this model (its generated `INFO`).
+    pub fn info(self) -> &'static pendulum_fmu::fmi2::ModelInfo {
+        pendulum_fmu::models::find(self.identifier)
+            .unwrap_or_else(|| panic!("the library has no model {}", self.identifier))
+            .info
     }
 
     pub fn guid(self) -> &'static str {
-        match self {
-            Model::InvertedPendulum => inverted_pendulum::GUID,
-            Model::LqrController => lqr_controller::GUID,
-            Model::InvertedPendulumLqr => inverted_pendulum_lqr::GUID,
-        }
+        self.info().guid
     }
 
     pub fn xml(self) -> &'static str {
-        match self {
-            Model::InvertedPendulum => inverted_pendulum::MODEL_DESCRIPTION_XML,
-            Model::LqrController => lqr_controller::MODEL_DESCRIPTION_XML,
-            Model::InvertedPendulumLqr => inverted_pendulum_lqr::MODEL_DESCRIPTION_XML,
-        }
+        self.info().model_description_xml
     }
 
     /// The variables as the model description declares them (hand-parsed from the XML).

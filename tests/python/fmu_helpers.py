@@ -20,7 +20,9 @@ from fmpy.fmi2 import (
 from fmpy.logging import addLoggerProxy
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
-MODELS = ("InvertedPendulum", "LqrController", "InvertedPendulumLqr")
+# The models, as build.rs derives them: one per modelDescription/<Model>.xml, sorted by name (the
+# registry's order). test_binary_and_cli checks that the export wrote exactly these.
+MODELS = tuple(sorted(p.stem for p in (REPO_ROOT / "modelDescription").glob("*.xml")))
 
 STATUS = {0: "OK", 1: "WARNING", 2: "DISCARD", 3: "ERROR", 4: "FATAL", 5: "PENDING"}
 

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
+from fmu_helpers import MODELS, REPO_ROOT as ROOT
+
 FMU_DIR = ROOT / "target" / "fmu"
-MODELS = ["InvertedPendulum", "LqrController", "InvertedPendulumLqr"]
 # The C runtime and nothing else (README: "needs only libc, libm, libgcc_s and the dynamic loader").
 ALLOWED_NEEDED = {"libc.so.6", "libm.so.6", "libgcc_s.so.1", "ld-linux-x86-64.so.2"}
 # The oldest glibc the README promises.
@@ -24,6 +24,14 @@ def extract_binary(model: str, tmp_path: Path) -> Path:
         member = f"binaries/linux64/{model}.so"
         z.extract(member, tmp_path)
     return tmp_path / member
+
+
+def test_the_export_wrote_exactly_the_models_of_model_description():
+    """The Python tests iterate modelDescription/*.xml; the export iterates the registry build.rs
+    generates from the same files: they agree, so no model goes untested."""
+    assert MODELS, "no modelDescription/*.xml"
+    exported = sorted(p.stem for p in FMU_DIR.glob("*.fmu"))
+    assert exported == list(MODELS), f"export wrote {exported}, modelDescription/ has {MODELS}"
 
 
 @pytest.mark.parametrize("model", MODELS)

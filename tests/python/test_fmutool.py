@@ -7,10 +7,12 @@ from pathlib import Path
 
 import pytest
 
+from fmu_helpers import MODELS
+
 FMU_DIR = Path(__file__).resolve().parents[2] / "target" / "fmu"
 
 
-@pytest.mark.parametrize("model", ["InvertedPendulum", "LqrController", "InvertedPendulumLqr"])
+@pytest.mark.parametrize("model", MODELS)
 def test_fmutool_check_finds_no_error(model):
     fmutool = Path(sys.executable).with_name("fmutool")
     run = subprocess.run([str(fmutool), "-input", str(FMU_DIR / f"{model}.fmu"), "-check"],

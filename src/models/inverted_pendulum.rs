@@ -1,10 +1,10 @@
 //! `InvertedPendulum`: the plant alone, driven by the input force `F`.
 
-use super::inverted_pendulum::{vr, Values, INFO};
-use super::{
+use super::{vr, Values, INFO};
+use crate::fmi2::{Model, ModelInfo, StepOutcome};
+use crate::models::{
     cart_pole_of, divergence_reason, integrate_step, position, state_of, state_output_partial,
 };
-use crate::fmi2::{Model, ModelInfo, StepOutcome};
 use crate::physics::cartpole::{check_parameter, DrivenCartPole, Rule};
 
 #[derive(Default)]

@@ -1,12 +1,12 @@
 //! `InvertedPendulumLqr`: the paper's closed loop, the LQR law evaluated at every RK2 stage
 //! (continuous feedback), with a disturbance force and a cart position reference as inputs.
 
-use super::inverted_pendulum_lqr::{vr, Values, INFO};
-use super::{
+use super::{vr, Values, INFO};
+use crate::fmi2::{Model, ModelInfo, StepOutcome};
+use crate::models::{
     cart_pole_of, controller_state_hooks, divergence_reason, integrate_step, lqr_design_of,
     position, state_of, state_output_partial, GainCache,
 };
-use crate::fmi2::{Model, ModelInfo, StepOutcome};
 use crate::physics::cartpole::{check_parameter, DrivenCartPole, Rule};
 use crate::physics::lqr::LqrFeedback;
 

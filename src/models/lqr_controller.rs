@@ -3,9 +3,9 @@
 //! `F = -K(t) (w - w_ref)` is computed from the inputs when it is read: after `fmi2DoStep(t, H)`
 //! that is the value at t + H for the inputs held over the step (MODEL.md, co-simulation semantics).
 
-use super::lqr_controller::{vr, Values, INFO};
-use super::{cart_pole_of, controller_state_hooks, lqr_design_of, state_of, GainCache};
+use super::{vr, Values, INFO};
 use crate::fmi2::{Model, ModelInfo, StepOutcome};
+use crate::models::{cart_pole_of, controller_state_hooks, lqr_design_of, state_of, GainCache};
 
 #[derive(Default)]
 pub struct LqrController {
