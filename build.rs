@@ -18,6 +18,8 @@ struct Variable {
     description: String,
     unit: Option<String>,
     start: Option<f64>,
+    /// The `nominal` attribute (FMI 2.0: 1 when absent).
+    nominal: Option<f64>,
     /// The Rust identifier of the name (`der(x)` becomes `der_x`).
     ident: String,
     /// The 1-based index of the state this variable is the derivative of.
@@ -251,6 +253,7 @@ fn parse(path: &Path, xml: &str) -> Description {
                         description: attribute(&e, "description").unwrap_or_default(),
                         unit: None,
                         start: None,
+                        nominal: None,
                         ident: rust_identifier(&name),
                         derivative_of: None,
                         name,
@@ -263,6 +266,7 @@ fn parse(path: &Path, xml: &str) -> Description {
                         .expect("Real outside a ScalarVariable");
                     variable.unit = attribute(&e, "unit");
                     variable.start = attribute(&e, "start").map(|s| number(Some(s), "start"));
+                    variable.nominal = attribute(&e, "nominal").map(|s| number(Some(s), "nominal"));
                     variable.derivative_of =
                         attribute(&e, "derivative").map(|s| number(Some(s), "derivative") as usize);
                 }
@@ -465,6 +469,14 @@ fn emit_module(code: &mut String, d: &Description, guid: &str, xml_name: &str, f
         .map(|v| d.variables[v.derivative_of.unwrap_or(1) - 1].value_reference)
         .collect();
     let derivative_refs: Vec<u32> = derivatives.iter().map(|v| v.value_reference).collect();
+    let nominals: Vec<f64> = derivatives
+        .iter()
+        .map(|v| {
+            d.variables[v.derivative_of.unwrap_or(1) - 1]
+                .nominal
+                .unwrap_or(1.0)
+        })
+        .collect();
     w(
         code,
         format!(
@@ -473,7 +485,8 @@ fn emit_module(code: &mut String, d: &Description, guid: &str, xml_name: &str, f
         ),
     );
     w(code, format!("    /// Value references of the continuous states, in the order of their derivatives.\n    pub const CONTINUOUS_STATES: &[u32] = &{states:?};\n"));
-    w(code, format!("    /// Value references of the state derivatives (ModelStructure/Derivatives).\n    pub const DERIVATIVES: &[u32] = &{derivative_refs:?};\n\n"));
+    w(code, format!("    /// Value references of the state derivatives (ModelStructure/Derivatives).\n    pub const DERIVATIVES: &[u32] = &{derivative_refs:?};\n"));
+    w(code, format!("    /// The nominal values of the continuous states (their `nominal`, else 1).\n    pub const NOMINALS: &[f64] = &{nominals:?};\n\n"));
 
     w(
         code,
@@ -507,7 +520,7 @@ fn emit_module(code: &mut String, d: &Description, guid: &str, xml_name: &str, f
     }
     w(code, "    ];\n\n".into());
 
-    w(code, "    pub static INFO: ModelInfo = ModelInfo { model_identifier: MODEL_IDENTIFIER, guid: GUID, model_description_xml: MODEL_DESCRIPTION_XML, variables: VARIABLES, log_categories: LOG_CATEGORIES, default_start_time: DEFAULT_START_TIME, default_stop_time: DEFAULT_STOP_TIME, default_step_size: DEFAULT_STEP_SIZE, documentation_html: DOCUMENTATION_HTML, model_exchange: MODEL_EXCHANGE, continuous_states: CONTINUOUS_STATES, derivatives: DERIVATIVES };\n\n".into());
+    w(code, "    pub static INFO: ModelInfo = ModelInfo { model_identifier: MODEL_IDENTIFIER, guid: GUID, model_description_xml: MODEL_DESCRIPTION_XML, variables: VARIABLES, log_categories: LOG_CATEGORIES, default_start_time: DEFAULT_START_TIME, default_stop_time: DEFAULT_STOP_TIME, default_step_size: DEFAULT_STEP_SIZE, documentation_html: DOCUMENTATION_HTML, model_exchange: MODEL_EXCHANGE, continuous_states: CONTINUOUS_STATES, derivatives: DERIVATIVES, nominals: NOMINALS };\n\n".into());
 
     // The model's own values: every variable but the independent one (the FMI layer's time).
     let stored: Vec<&Variable> = d.variables.iter().filter(|v| !is_independent(v)).collect();
@@ -594,5 +607,6 @@ fn emit_module(code: &mut String, d: &Description, guid: &str, xml_name: &str, f
         w(code, format!("                {}: a[{i}],\n", v.ident));
     }
     w(code, "            }\n        }\n    }\n\n".into());
+    w(code, "    impl crate::fmi2::ValueArray for Values {\n        fn to_vec(&self) -> Vec<f64> {\n            self.to_array().to_vec()\n        }\n\n        fn restore_from(&mut self, values: &[f64]) -> bool {\n            match values.try_into() {\n                Ok(array) => {\n                    *self = Self::from_array(array);\n                    true\n                }\n                Err(_) => false,\n            }\n        }\n\n        fn count(&self) -> usize {\n            Self::COUNT\n        }\n    }\n\n".into());
     w(code, format!("    /// The model's hooks (`src/models/{m}.rs`).\n    #[path = {:?}]\n    mod hooks;\n    pub use hooks::*;\n}}\n\n", files.hooks.display().to_string()));
 }

@@ -16,7 +16,7 @@
 mod support;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use pendulum_fmu::fmi2::Model;
+use pendulum_fmu::fmi2::{Clock, Model};
 use pendulum_fmu::models::inverted_pendulum_lqr::InvertedPendulumLqr;
 use pendulum_fmu::physics::cartpole::{CartPole, DrivenCartPole, State};
 use pendulum_fmu::physics::lqr::{design_gain_schedule, LqrDesign, LqrFeedback};
@@ -33,6 +33,14 @@ const W0: State = [-2.0, 2.0, 1.0, 0.0];
 /// Steps per timed batch: 1 s at h = 1 ms.
 const BATCH: usize = 1000;
 const H: f64 = 1e-3;
+/// The FMI layer's clock at the start of the experiment (t = 0), and at `t`.
+const START: Clock = Clock {
+    start: 0.0,
+    now: 0.0,
+};
+fn at(t: f64) -> Clock {
+    Clock { now: t, ..START }
+}
 
 fn paper_gain() -> [f64; 4] {
     match design_gain_schedule(&CartPole::PAPER, &LqrDesign::PAPER_DEFAULT, 0.0) {
@@ -196,12 +204,13 @@ fn row2_paired(_c: &mut Criterion<CpuTime>) {
         }
         let through_abi = start.elapsed();
         let mut model = InvertedPendulumLqr::default();
-        model.set_start_time(0.0);
-        model.exit_initialization().expect("exit initialization");
+        model
+            .exit_initialization(&START)
+            .expect("exit initialization");
         let model = black_box(&mut model);
         let start = CpuInstant::now();
         for i in 0..BATCH {
-            let _ = black_box(model.do_step(i as f64 * H, H));
+            let _ = black_box(model.do_step(&at(i as f64 * H), H));
         }
         let direct = start.elapsed();
         differences.push((through_abi.as_nanos() as f64 - direct.as_nanos() as f64) / BATCH as f64);
@@ -244,12 +253,13 @@ fn row2_timed(c: &mut Criterion<CpuTime>) {
             while left > 0 {
                 let n = left.min(BATCH);
                 let mut model = InvertedPendulumLqr::default();
-                model.set_start_time(0.0);
-                model.exit_initialization().expect("exit initialization");
+                model
+                    .exit_initialization(&START)
+                    .expect("exit initialization");
                 let model = black_box(&mut model);
                 let start = CpuInstant::now();
                 for i in 0..n {
-                    let _ = black_box(model.do_step(i as f64 * H, H));
+                    let _ = black_box(model.do_step(&at(i as f64 * H), H));
                 }
                 total += start.elapsed();
                 left -= n;

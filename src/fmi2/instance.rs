@@ -8,7 +8,7 @@
 //! `fmi2Discard` (state StepFailed, `fmi2Terminated` true).
 
 use super::logger::{Logger, CATEGORY_CALLS};
-use super::model::{Model, StepOutcome};
+use super::model::{Clock, Model, StepOutcome};
 use super::types::*;
 use super::variables::{Causality, Initial, ModelInfo, Variability, VariableInfo};
 
@@ -179,6 +179,14 @@ impl Instance {
         self.time
     }
 
+    /// The one clock, as the model's hooks are given it.
+    fn clock(&self) -> Clock {
+        Clock {
+            start: self.start_time,
+            now: self.time,
+        }
+    }
+
     pub fn info(&self) -> &'static ModelInfo {
         self.info
     }
@@ -239,7 +247,6 @@ impl Instance {
         self.start_time = start_time;
         self.stop_time = stop_time;
         self.time = start_time;
-        self.model.set_start_time(start_time);
         fmi2OK
     }
 
@@ -258,7 +265,11 @@ impl Instance {
         if let Err(e) = self.check_state(F, allowed::EXIT_INITIALIZATION) {
             return e;
         }
-        match self.model.exit_initialization() {
+        let clock = Clock {
+            start: self.start_time,
+            now: self.start_time,
+        };
+        match self.model.exit_initialization(&clock) {
             Ok(()) => {
                 self.time = self.start_time;
                 self.state = match self.interface {
@@ -322,7 +333,7 @@ impl Instance {
                 *value = self.time;
                 continue;
             }
-            match self.model.get_real(*vr) {
+            match self.model.get_real(*vr, &self.clock()) {
                 Ok(v) if v.is_finite() => *value = v,
                 Ok(v) => return self.fail(F, &not_finite(variable.name, v)),
                 Err(message) => return self.fail(F, &format!("{}: {message}", variable.name)),
@@ -446,7 +457,11 @@ impl Instance {
                 );
             }
         }
-        match self.model.do_step(t, step) {
+        let clock = Clock {
+            start: self.start_time,
+            now: t,
+        };
+        match self.model.do_step(&clock, step) {
             Ok(StepOutcome::Completed) => {
                 self.time = t + step;
                 fmi2OK
@@ -559,7 +574,6 @@ impl Instance {
             return self.fail(F, &format!("time = {time} refused: it must be finite"));
         }
         self.time = time;
-        self.model.set_time(time);
         fmi2OK
     }
 
@@ -613,7 +627,7 @@ impl Instance {
             return e;
         }
         for (vr, value) in vrs.iter().zip(out.iter_mut()) {
-            match self.model.get_real(*vr) {
+            match self.model.get_real(*vr, &self.clock()) {
                 Ok(v) if v.is_finite() => *value = v,
                 Ok(v) => {
                     let name = self.info.variable(*vr).map_or("?", |v| v.name);
@@ -645,7 +659,7 @@ impl Instance {
         )
     }
 
-    /// `fmi2GetNominalsOfContinuousStates`: 1 for each (the states are of order 1).
+    /// `fmi2GetNominalsOfContinuousStates`: the nominals the model description declares.
     pub fn get_nominals(&mut self, nominals: &mut [f64]) -> fmi2Status {
         const F: &str = "fmi2GetNominalsOfContinuousStates";
         if let Err(e) = self.check_model_exchange(F, allowed::GET_NOMINALS) {
@@ -654,7 +668,7 @@ impl Instance {
         if let Err(e) = self.check_state_count(F, nominals.len()) {
             return e;
         }
-        nominals.fill(1.0);
+        nominals.copy_from_slice(self.info.nominals);
         fmi2OK
     }
 
@@ -735,7 +749,10 @@ impl Instance {
         for (unknown, out) in unknowns.iter().zip(dv_unknown.iter_mut()) {
             let mut sum = 0.0;
             for (known, dv) in knowns.iter().zip(dv_known) {
-                match self.model.partial_derivative(*unknown, *known) {
+                match self
+                    .model
+                    .partial_derivative(*unknown, *known, &self.clock())
+                {
                     Ok(partial) => sum += partial * dv,
                     Err(message) => return self.fail(F, &message),
                 }
@@ -838,8 +855,12 @@ impl Instance {
             let initialized =
                 !matches!(saved.state, State::Instantiated | State::InitializationMode);
             if initialized {
+                let clock = Clock {
+                    start: saved.start_time,
+                    now: saved.time,
+                };
                 scratch
-                    .exit_initialization()
+                    .exit_initialization(&clock)
                     .map_err(|e| format!("the serialized state holds invalid values: {e}"))?;
             }
             Ok(saved)

@@ -9,5 +9,5 @@ pub mod model;
 pub mod types;
 pub mod variables;
 
-pub use model::{Model, ModelFactory, StepOutcome};
+pub use model::{Clock, Model, ModelFactory, StepOutcome, ValueArray};
 pub use variables::{Causality, Initial, ModelInfo, Variability, VariableInfo};

@@ -1,5 +1,7 @@
 //! The hooks a model implements; the FMI layer does everything else (argument and state checks,
-//! who may set what, time keeping, logging).
+//! who may set what, the one clock, FMU states, logging). Like the Reference FMUs' `model.h`: a
+//! model writes what is its own (how to compute a variable, how to step) and takes the defaults
+//! for the rest.
 
 use super::variables::ModelInfo;
 
@@ -18,46 +20,99 @@ pub enum StepOutcome {
     },
 }
 
+/// The FMI layer's clock, passed into every hook that depends on time: the model keeps none.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Clock {
+    /// The experiment's start time (`fmi2SetupExperiment`), where a finite horizon starts.
+    pub start: f64,
+    /// The current time: the communication point (Co-Simulation) or `fmi2SetTime` (Model
+    /// Exchange).
+    pub now: f64,
+}
+
+/// A model's variable values as numbers, in value-reference order (the independent variable
+/// excepted): what `build.rs` generates as `Values`, and what an FMU state holds by default.
+pub trait ValueArray {
+    /// All values, in value-reference order.
+    fn to_vec(&self) -> Vec<f64>;
+    /// Sets all values from `values`; `false` (nothing changed) for a slice of another length.
+    fn restore_from(&mut self, values: &[f64]) -> bool;
+    /// How many values there are.
+    fn count(&self) -> usize;
+}
+
 /// One FMU's behaviour. Errors are messages for the importer's logger.
 pub trait Model {
     fn info(&self) -> &'static ModelInfo;
 
+    /// The model's generated values (for the default FMU-state hooks).
+    fn values(&self) -> &dyn ValueArray;
+
+    /// As [`Model::values`], to restore them.
+    fn values_mut(&mut self) -> &mut dyn ValueArray;
+
     /// The value of `vr` (known to exist, never the independent variable: the FMI layer answers
-    /// that with its time), computing calculated variables from the values set so
+    /// that with its clock) at `clock`, computing calculated variables from the values set so
     /// far. Fails when a value it needs is invalid (e.g. a parameter breaks its rule).
-    fn get_real(&mut self, vr: u32) -> Result<f64, String>;
+    fn get_real(&mut self, vr: u32, clock: &Clock) -> Result<f64, String>;
 
     /// Stores `value` (finite) for `vr` (known to exist and to be settable now; never the
     /// independent variable).
     fn set_real(&mut self, vr: u32, value: f64);
 
-    /// The experiment's start time (`fmi2SetupExperiment`), before initialization.
-    fn set_start_time(&mut self, start_time: f64);
-
-    /// Model Exchange: the time at which the equations are evaluated (`fmi2SetTime`).
-    fn set_time(&mut self, time: f64);
-
     /// End of initialization: validate every parameter and prepare the step (e.g. the gain).
-    fn exit_initialization(&mut self) -> Result<(), String>;
+    fn exit_initialization(&mut self, clock: &Clock) -> Result<(), String>;
 
-    /// Integrate from `time` over `step` (> 0).
-    fn do_step(&mut self, time: f64, step: f64) -> Result<StepOutcome, String>;
-
-    /// The model's whole state as numbers (its variables, then its own scalars such as its time),
-    /// for FMU states: restoring it with [`Model::restore_state`] continues bit-identically.
-    fn save_state(&self) -> Vec<f64>;
-
-    /// Restores a [`Model::save_state`] of this model; the FMI layer has checked the length.
-    fn restore_state(&mut self, state: &[f64]);
-
-    /// The length of [`Model::save_state`], the same for every instance of a model.
-    fn state_len(&self) -> usize;
+    /// Integrate from `clock.now` over `step` (> 0).
+    fn do_step(&mut self, clock: &Clock, step: f64) -> Result<StepOutcome, String>;
 
     /// The partial derivative of `unknown` (an output, or in Model Exchange a state derivative)
     /// with respect to `known` (an input, the independent variable time, or in Model Exchange a
     /// continuous state) at the current instant: what the ModelStructure declares, 0 where it
     /// declares no dependency.
-    fn partial_derivative(&mut self, unknown: u32, known: u32) -> Result<f64, String>;
+    fn partial_derivative(
+        &mut self,
+        unknown: u32,
+        known: u32,
+        clock: &Clock,
+    ) -> Result<f64, String>;
+
+    /// The numbers of the model's own that are not variables (e.g. a warned-once flag), for FMU
+    /// states; none by default.
+    fn extra_state(&self) -> Vec<f64> {
+        Vec::new()
+    }
+
+    /// Restores what [`Model::extra_state`] gave (of the length it gives).
+    fn restore_extra_state(&mut self, _extra: &[f64]) {}
+
+    /// Called after the values were restored from an FMU state (e.g. to drop caches).
+    fn values_restored(&mut self) {}
+
+    /// The model's whole state as numbers (its values, then [`Model::extra_state`]), for FMU
+    /// states: restoring it with [`Model::restore_state`] continues bit-identically.
+    fn save_state(&self) -> Vec<f64> {
+        let mut state = self.values().to_vec();
+        state.extend(self.extra_state());
+        state
+    }
+
+    /// Restores a [`Model::save_state`] of this model; the FMI layer has checked the length.
+    fn restore_state(&mut self, state: &[f64]) {
+        let n = self.values().count();
+        let Some((values, extra)) = state.split_at_checked(n) else {
+            return;
+        };
+        if self.values_mut().restore_from(values) {
+            self.restore_extra_state(extra);
+            self.values_restored();
+        }
+    }
+
+    /// The length of [`Model::save_state`], the same for every instance of a model.
+    fn state_len(&self) -> usize {
+        self.values().count() + self.extra_state().len()
+    }
 }
 
 /// How the FMI layer finds and builds a model: `fmi2Instantiate` picks the factory whose GUID the

@@ -62,6 +62,8 @@ pub struct ModelInfo {
     pub continuous_states: &'static [u32],
     /// Value references of the state derivatives.
     pub derivatives: &'static [u32],
+    /// The nominal values of the continuous states, in the order of `continuous_states`.
+    pub nominals: &'static [f64],
 }
 
 impl ModelInfo {

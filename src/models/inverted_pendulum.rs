@@ -1,9 +1,10 @@
 //! `InvertedPendulum`: the plant alone, driven by the input force `F`.
 
 use super::{vr, Values, INFO};
-use crate::fmi2::{Model, ModelInfo, StepOutcome};
+use crate::fmi2::{Clock, Model, ModelInfo, StepOutcome};
 use crate::models::{
     cart_pole_of, divergence_reason, integrate_step, position, state_of, state_output_partial,
+    value_hooks,
 };
 use crate::physics::cartpole::{check_parameter, DrivenCartPole, Rule};
 
@@ -26,7 +27,9 @@ impl Model for InvertedPendulum {
         &INFO
     }
 
-    fn get_real(&mut self, r: u32) -> Result<f64, String> {
+    value_hooks!();
+
+    fn get_real(&mut self, r: u32, _clock: &Clock) -> Result<f64, String> {
         let v = &mut self.values;
         if r == vr::E || position(INFO.derivatives, r).is_some() {
             let plant = cart_pole_of!(v);
@@ -50,15 +53,12 @@ impl Model for InvertedPendulum {
         }
     }
 
-    fn set_start_time(&mut self, _start_time: f64) {}
-
-    fn set_time(&mut self, _time: f64) {} // autonomous
-
-    fn exit_initialization(&mut self) -> Result<(), String> {
+    fn exit_initialization(&mut self, _clock: &Clock) -> Result<(), String> {
         self.validate()
     }
 
-    fn do_step(&mut self, time: f64, step: f64) -> Result<StepOutcome, String> {
+    fn do_step(&mut self, clock: &Clock, step: f64) -> Result<StepOutcome, String> {
+        let time = clock.now;
         let v = &mut self.values;
         let plant = cart_pole_of!(v);
         let force = v.F;
@@ -84,21 +84,12 @@ impl Model for InvertedPendulum {
         })
     }
 
-    fn save_state(&self) -> Vec<f64> {
-        self.values.to_array().to_vec()
-    }
-
-    fn restore_state(&mut self, state: &[f64]) {
-        if let Ok(values) = state.try_into() {
-            self.values = Values::from_array(values);
-        }
-    }
-
-    fn state_len(&self) -> usize {
-        Values::COUNT
-    }
-
-    fn partial_derivative(&mut self, unknown: u32, known: u32) -> Result<f64, String> {
+    fn partial_derivative(
+        &mut self,
+        unknown: u32,
+        known: u32,
+        _clock: &Clock,
+    ) -> Result<f64, String> {
         let v = &self.values;
         let plant = cart_pole_of!(v);
         plant.validate().map_err(|e| e.to_string())?;

@@ -2,10 +2,10 @@
 //! (continuous feedback), with a disturbance force and a cart position reference as inputs.
 
 use super::{vr, Values, INFO};
-use crate::fmi2::{Model, ModelInfo, StepOutcome};
+use crate::fmi2::{Clock, Model, ModelInfo, StepOutcome};
 use crate::models::{
     cart_pole_of, controller_state_hooks, divergence_reason, integrate_step, lqr_design_of,
-    position, state_of, state_output_partial, GainCache,
+    position, state_of, state_output_partial, value_hooks, GainCache,
 };
 use crate::physics::cartpole::{check_parameter, DrivenCartPole, Rule};
 use crate::physics::lqr::LqrFeedback;
@@ -13,8 +13,6 @@ use crate::physics::lqr::LqrFeedback;
 #[derive(Default)]
 pub struct InvertedPendulumLqr {
     values: Values,
-    start_time: f64,
-    time: f64,
     gain: GainCache,
 }
 
@@ -23,7 +21,9 @@ impl Model for InvertedPendulumLqr {
         &INFO
     }
 
-    fn get_real(&mut self, r: u32) -> Result<f64, String> {
+    value_hooks!();
+
+    fn get_real(&mut self, r: u32, clock: &Clock) -> Result<f64, String> {
         let v = &mut self.values;
         if r == vr::E {
             let plant = cart_pole_of!(v);
@@ -34,10 +34,10 @@ impl Model for InvertedPendulumLqr {
             let plant = cart_pole_of!(v);
             let schedule = self
                 .gain
-                .schedule(&plant, &lqr_design_of!(v), self.start_time)?;
+                .schedule(&plant, &lqr_design_of!(v), clock.start)?;
             let w = state_of!(v);
             let force =
-                schedule.control(self.time, &w, &[v.x_ref, 0.0, 0.0, 0.0]) + v.F_disturbance;
+                schedule.control(clock.now, &w, &[v.x_ref, 0.0, 0.0, 0.0]) + v.F_disturbance;
             let mut dw = [0.0; 4];
             plant.derivatives(&w, force, &mut dw);
             [v.der_x, v.der_x_dot, v.der_theta, v.der_theta_dot] = dw;
@@ -48,9 +48,9 @@ impl Model for InvertedPendulumLqr {
         ) {
             let schedule =
                 self.gain
-                    .schedule(&cart_pole_of!(v), &lqr_design_of!(v), self.start_time)?;
-            [v.K_x, v.K_x_dot, v.K_theta, v.K_theta_dot] = schedule.gain_at(self.time);
-            v.F = schedule.control(self.time, &state_of!(v), &[v.x_ref, 0.0, 0.0, 0.0]);
+                    .schedule(&cart_pole_of!(v), &lqr_design_of!(v), clock.start)?;
+            [v.K_x, v.K_x_dot, v.K_theta, v.K_theta_dot] = schedule.gain_at(clock.now);
+            v.F = schedule.control(clock.now, &state_of!(v), &[v.x_ref, 0.0, 0.0, 0.0]);
         }
         v.get(r)
             .ok_or_else(|| format!("unknown value reference {r}"))
@@ -65,30 +65,21 @@ impl Model for InvertedPendulumLqr {
         }
     }
 
-    fn set_start_time(&mut self, start_time: f64) {
-        self.gain.values_changed();
-        self.start_time = start_time;
-        self.time = start_time; // a finite horizon starts here
-    }
-
-    fn set_time(&mut self, time: f64) {
-        self.time = time;
-    }
-
-    fn exit_initialization(&mut self) -> Result<(), String> {
+    fn exit_initialization(&mut self, clock: &Clock) -> Result<(), String> {
         let v = &self.values;
         check_parameter("h", v.h, Rule::Positive).map_err(|e| e.to_string())?;
         self.gain
-            .schedule(&cart_pole_of!(v), &lqr_design_of!(v), self.start_time)
+            .schedule(&cart_pole_of!(v), &lqr_design_of!(v), clock.start)
             .map(|_| ())
     }
 
-    fn do_step(&mut self, time: f64, step: f64) -> Result<StepOutcome, String> {
+    fn do_step(&mut self, clock: &Clock, step: f64) -> Result<StepOutcome, String> {
+        let time = clock.now;
         let v = &mut self.values;
         let plant = cart_pole_of!(v);
         let schedule = self
             .gain
-            .schedule(&plant, &lqr_design_of!(v), self.start_time)?;
+            .schedule(&plant, &lqr_design_of!(v), clock.start)?;
         let w_ref = [v.x_ref, 0.0, 0.0, 0.0];
         let disturbance = v.F_disturbance;
         let mut w = state_of!(v);
@@ -109,40 +100,39 @@ impl Model for InvertedPendulumLqr {
         )?;
         [v.x, v.x_dot, v.theta, v.theta_dot] = w;
         Ok(match result {
-            Ok(()) => {
-                self.time = time + step;
-                match self.gain.beyond_horizon_warning(self.time) {
-                    Some(warning) => StepOutcome::CompletedWithWarning(warning),
-                    None => StepOutcome::Completed,
-                }
-            }
-            Err(t) => {
-                self.time = t;
-                StepOutcome::Diverged {
-                    last_successful_time: t,
-                    reason: divergence_reason(t),
-                }
-            }
+            Ok(()) => match self.gain.beyond_horizon_warning(time + step) {
+                Some(warning) => StepOutcome::CompletedWithWarning(warning),
+                None => StepOutcome::Completed,
+            },
+            Err(t) => StepOutcome::Diverged {
+                last_successful_time: t,
+                reason: divergence_reason(t),
+            },
         })
     }
 
     controller_state_hooks!();
 
-    fn partial_derivative(&mut self, unknown: u32, known: u32) -> Result<f64, String> {
+    fn partial_derivative(
+        &mut self,
+        unknown: u32,
+        known: u32,
+        clock: &Clock,
+    ) -> Result<f64, String> {
         let v = &self.values;
         let plant = cart_pole_of!(v);
         let schedule = self
             .gain
-            .schedule(&plant, &lqr_design_of!(v), self.start_time)?;
+            .schedule(&plant, &lqr_design_of!(v), clock.start)?;
         let w = state_of!(v);
         if let Some(partial) = state_output_partial(&INFO, &plant, &w, vr::E, unknown, known) {
             return Ok(partial);
         }
-        let k = schedule.gain_at(self.time);
+        let k = schedule.gain_at(clock.now);
         let state = position(INFO.continuous_states, known);
         let w_ref = [v.x_ref, 0.0, 0.0, 0.0];
         if known == vr::time {
-            let dk = schedule.gain_slope(self.time);
+            let dk = schedule.gain_slope(clock.now);
             match unknown {
                 vr::K_x => return Ok(dk[0]),
                 vr::K_x_dot => return Ok(dk[1]),
@@ -155,7 +145,7 @@ impl Model for InvertedPendulumLqr {
         let d_force = match (state, known) {
             (Some(j), _) => -k[j],
             (None, vr::x_ref) => k[0],
-            (None, vr::time) => schedule.control_slope(self.time, &w, &w_ref),
+            (None, vr::time) => schedule.control_slope(clock.now, &w, &w_ref),
             _ => 0.0,
         };
         if unknown == vr::F {
@@ -164,7 +154,7 @@ impl Model for InvertedPendulumLqr {
         let Some(row) = position(INFO.derivatives, unknown) else {
             return Ok(0.0);
         };
-        let force = schedule.control(self.time, &w, &w_ref) + v.F_disturbance;
+        let force = schedule.control(clock.now, &w, &w_ref) + v.F_disturbance;
         let (a, b) = plant.jacobian(&w, force);
         Ok(match (state, known) {
             (Some(j), _) => a[(row, j)] + b[row] * d_force,

@@ -4,14 +4,14 @@
 //! that is the value at t + H for the inputs held over the step (MODEL.md, co-simulation semantics).
 
 use super::{vr, Values, INFO};
-use crate::fmi2::{Model, ModelInfo, StepOutcome};
-use crate::models::{cart_pole_of, controller_state_hooks, lqr_design_of, state_of, GainCache};
+use crate::fmi2::{Clock, Model, ModelInfo, StepOutcome};
+use crate::models::{
+    cart_pole_of, controller_state_hooks, lqr_design_of, state_of, value_hooks, GainCache,
+};
 
 #[derive(Default)]
 pub struct LqrController {
     values: Values,
-    start_time: f64,
-    time: f64,
     gain: GainCache,
 }
 
@@ -20,7 +20,9 @@ impl Model for LqrController {
         &INFO
     }
 
-    fn get_real(&mut self, r: u32) -> Result<f64, String> {
+    value_hooks!();
+
+    fn get_real(&mut self, r: u32, clock: &Clock) -> Result<f64, String> {
         if matches!(
             r,
             vr::F | vr::K_x | vr::K_x_dot | vr::K_theta | vr::K_theta_dot
@@ -28,9 +30,9 @@ impl Model for LqrController {
             let v = &mut self.values;
             let schedule =
                 self.gain
-                    .schedule(&cart_pole_of!(v), &lqr_design_of!(v), self.start_time)?;
-            [v.K_x, v.K_x_dot, v.K_theta, v.K_theta_dot] = schedule.gain_at(self.time);
-            v.F = schedule.control(self.time, &state_of!(v), &[v.x_ref, 0.0, 0.0, 0.0]);
+                    .schedule(&cart_pole_of!(v), &lqr_design_of!(v), clock.start)?;
+            [v.K_x, v.K_x_dot, v.K_theta, v.K_theta_dot] = schedule.gain_at(clock.now);
+            v.F = schedule.control(clock.now, &state_of!(v), &[v.x_ref, 0.0, 0.0, 0.0]);
         }
         self.values
             .get(r)
@@ -42,26 +44,15 @@ impl Model for LqrController {
         self.values.set(r, value);
     }
 
-    fn set_start_time(&mut self, start_time: f64) {
-        self.gain.values_changed();
-        self.start_time = start_time;
-        self.time = start_time; // a finite horizon starts here
-    }
-
-    fn set_time(&mut self, time: f64) {
-        self.time = time;
-    }
-
-    fn exit_initialization(&mut self) -> Result<(), String> {
+    fn exit_initialization(&mut self, clock: &Clock) -> Result<(), String> {
         let v = &self.values;
         self.gain
-            .schedule(&cart_pole_of!(v), &lqr_design_of!(v), self.start_time)
+            .schedule(&cart_pole_of!(v), &lqr_design_of!(v), clock.start)
             .map(|_| ())
     }
 
-    fn do_step(&mut self, time: f64, step: f64) -> Result<StepOutcome, String> {
-        self.time = time + step;
-        Ok(match self.gain.beyond_horizon_warning(self.time) {
+    fn do_step(&mut self, clock: &Clock, step: f64) -> Result<StepOutcome, String> {
+        Ok(match self.gain.beyond_horizon_warning(clock.now + step) {
             Some(warning) => StepOutcome::CompletedWithWarning(warning),
             None => StepOutcome::Completed,
         })
@@ -69,16 +60,21 @@ impl Model for LqrController {
 
     controller_state_hooks!();
 
-    fn partial_derivative(&mut self, unknown: u32, known: u32) -> Result<f64, String> {
+    fn partial_derivative(
+        &mut self,
+        unknown: u32,
+        known: u32,
+        clock: &Clock,
+    ) -> Result<f64, String> {
         let v = &self.values;
-        let schedule =
-            self.gain
-                .schedule(&cart_pole_of!(v), &lqr_design_of!(v), self.start_time)?;
+        let schedule = self
+            .gain
+            .schedule(&cart_pole_of!(v), &lqr_design_of!(v), clock.start)?;
         if known == vr::time {
-            let dk = schedule.gain_slope(self.time);
+            let dk = schedule.gain_slope(clock.now);
             return Ok(match unknown {
                 vr::F => {
-                    schedule.control_slope(self.time, &state_of!(v), &[v.x_ref, 0.0, 0.0, 0.0])
+                    schedule.control_slope(clock.now, &state_of!(v), &[v.x_ref, 0.0, 0.0, 0.0])
                 }
                 vr::K_x => dk[0],
                 vr::K_x_dot => dk[1],
@@ -90,7 +86,7 @@ impl Model for LqrController {
         if unknown != vr::F {
             return Ok(0.0); // the gains depend on time and parameters only
         }
-        let k = schedule.gain_at(self.time);
+        let k = schedule.gain_at(clock.now);
         // F = -K (w - w_ref), w_ref = [x_ref, 0, 0, 0]
         Ok(match known {
             vr::x => -k[0],

@@ -70,17 +70,18 @@ pub fn substep_count(step: f64, h: f64) -> Result<usize, String> {
     Ok((crate::physics::ceil(ratio * (1.0 - 1e-9)) as usize).max(1))
 }
 
-/// Integrates `w` from `t` over `step` in [`substep_count`] equal RK2 substeps of `rhs`.
-/// If the state stops being finite, or `finite_outputs` says a value computed from it (energy,
-/// control force) overflows, `w` keeps the last good state and `Err` gives its time.
+/// Integrates `w` (any number of states) from `t` over `step` in [`substep_count`] equal RK2
+/// substeps of `rhs`. If the state stops being finite, or `finite_outputs` says a value computed
+/// from it (energy, control force) overflows, `w` keeps the last good state and `Err` gives its
+/// time.
 #[inline(always)]
-pub fn integrate_step(
-    w: &mut State,
+pub fn integrate_step<const N: usize>(
+    w: &mut [f64; N],
     t: f64,
     step: f64,
     h: f64,
-    rhs: &mut impl VectorField<4>,
-    finite_outputs: impl Fn(f64, &State) -> bool,
+    rhs: &mut impl VectorField<N>,
+    finite_outputs: impl Fn(f64, &[f64; N]) -> bool,
 ) -> Result<Result<(), f64>, String> {
     let n = substep_count(step, h)?;
     let dt = if n == 1 { step } else { step / n as f64 };
@@ -96,6 +97,21 @@ pub fn integrate_step(
     Ok(Ok(()))
 }
 
+/// The hooks that hand the FMI layer a model's generated values (a model with a field `values`),
+/// from which FMU states are saved and restored by default.
+macro_rules! value_hooks {
+    () => {
+        fn values(&self) -> &dyn $crate::fmi2::ValueArray {
+            &self.values
+        }
+
+        fn values_mut(&mut self) -> &mut dyn $crate::fmi2::ValueArray {
+            &mut self.values
+        }
+    };
+}
+pub(crate) use value_hooks;
+
 /// The controller's gain schedule, designed when first needed and again whenever the values it
 /// depends on (plant, design, start time) differ from those it was designed for.
 #[derive(Default)]
@@ -103,8 +119,8 @@ pub struct GainCache {
     /// The plant, design and start time the schedule was designed for.
     designed_for: Option<(CartPole, LqrDesign, f64)>,
     /// Whether no value the key is made of can have changed since the key was last compared: the
-    /// model calls [`GainCache::values_changed`] whenever it sets values or its start time, so that
-    /// the step path skips the comparison.
+    /// model calls [`GainCache::values_changed`] whenever it sets values, so that the step path
+    /// compares the start time alone (the FMI layer's clock, passed in).
     verified: bool,
     schedule: Option<GainSchedule>,
     /// Whether the one beyond-the-horizon warning has been given (part of the model's state).
@@ -118,7 +134,8 @@ impl GainCache {
         design: &LqrDesign,
         start_time: f64,
     ) -> Result<&GainSchedule, String> {
-        if self.verified && self.schedule.is_some() {
+        let same_start = self.designed_for.is_some_and(|(_, _, t0)| t0 == start_time);
+        if self.verified && same_start && self.schedule.is_some() {
             // Tests run unoptimised: there, a change the model did not report is caught here.
             debug_assert_eq!(
                 self.designed_for,
@@ -146,7 +163,7 @@ impl GainCache {
             .ok_or_else(|| "no gain schedule".to_string())
     }
 
-    /// To be called whenever the model's values or start time may have changed.
+    /// To be called whenever the model's values may have changed.
     pub fn values_changed(&mut self) {
         self.verified = false;
     }
@@ -162,43 +179,6 @@ impl GainCache {
             "t = {time:.6e} is beyond the end of the finite LQR horizon (t = {end:.6e}): the controller holds the terminal gain K(T) from now on"
         ))
     }
-}
-
-/// The FMU state of a controller model: its values, then start time, time and the warning flag.
-pub fn save_controller_state(
-    values: &[f64],
-    start_time: f64,
-    time: f64,
-    gain: &GainCache,
-) -> Vec<f64> {
-    let mut state = values.to_vec();
-    state.extend([
-        start_time,
-        time,
-        f64::from(u8::from(gain.warned_beyond_horizon)),
-    ]);
-    state
-}
-
-/// The scalars [`save_controller_state`] appends: (start time, time, warned).
-pub const CONTROLLER_STATE_SCALARS: usize = 3;
-
-/// Restores what [`save_controller_state`] saved: sets the scalars and gives back the `N`
-/// values, or `None` (and changes nothing) for a state of another length.
-pub fn restore_controller_state<const N: usize>(
-    state: &[f64],
-    start_time: &mut f64,
-    time: &mut f64,
-    gain: &mut GainCache,
-) -> Option<[f64; N]> {
-    let (values, scalars) = state.split_at_checked(N)?;
-    let (values, [start, now, warned]) = (values.try_into().ok()?, scalars) else {
-        return None;
-    };
-    (*start_time, *time) = (*start, *now);
-    gain.warned_beyond_horizon = *warned != 0.0;
-    gain.values_changed();
-    Some(values)
 }
 
 /// The position of `vr` in `list` (a model's continuous states or their derivatives).
@@ -234,33 +214,20 @@ macro_rules! state_of {
 }
 pub(crate) use state_of;
 
-/// The FMU-state hooks of a controller model (one with fields `values`, `start_time`, `time`
-/// and `gain`): its values, then the scalars of [`save_controller_state`].
+/// The FMU-state hooks of a controller model (one with a field `gain`): beyond its values, the
+/// one-warning flag; a restored model re-checks its gain schedule.
 macro_rules! controller_state_hooks {
     () => {
-        fn save_state(&self) -> Vec<f64> {
-            $crate::models::save_controller_state(
-                &self.values.to_array(),
-                self.start_time,
-                self.time,
-                &self.gain,
-            )
+        fn extra_state(&self) -> Vec<f64> {
+            vec![f64::from(u8::from(self.gain.warned_beyond_horizon))]
         }
 
-        fn restore_state(&mut self, state: &[f64]) {
-            let restored = $crate::models::restore_controller_state::<{ Values::COUNT }>(
-                state,
-                &mut self.start_time,
-                &mut self.time,
-                &mut self.gain,
-            );
-            if let Some(values) = restored {
-                self.values = Values::from_array(&values);
-            }
+        fn restore_extra_state(&mut self, extra: &[f64]) {
+            self.gain.warned_beyond_horizon = extra.first().is_some_and(|w| *w != 0.0);
         }
 
-        fn state_len(&self) -> usize {
-            Values::COUNT + $crate::models::CONTROLLER_STATE_SCALARS
+        fn values_restored(&mut self) {
+            self.gain.values_changed();
         }
     };
 }
