@@ -18,7 +18,11 @@ pub mod package;
 pub mod physics;
 pub mod sweep;
 
-/// The models the exported FMI functions serve (the FMI layer asks for them by GUID).
+/// The models the exported FMI functions serve (the FMI layer asks for them by GUID); in the
+/// library's own tests, the test models too.
 pub(crate) fn registered_models() -> &'static [fmi2::ModelFactory] {
+    #[cfg(test)]
+    return models::test_models::REGISTRY_WITH_TEST_MODELS;
+    #[cfg(not(test))]
     models::REGISTRY
 }

@@ -2,11 +2,27 @@
 //! pointers, find the instance, call [`Instance`]. No panic crosses the boundary and nothing is
 //! printed: a panic (a bug) is caught, logged through the importer's logger and answered with
 //! `fmi2Error`.
-#![allow(non_snake_case, clippy::missing_safety_doc)]
+//!
+//! # Safety
+//!
+//! Every function that takes a pointer is `unsafe`: it relies on the caller keeping the FMI 2.0
+//! contract (FMI 2.0.4, 2.1), which is this module's one safety statement:
+//! - an `fmi2Component` is NULL or a value returned by `fmi2Instantiate` and not yet passed to
+//!   `fmi2FreeInstance`, and no two calls use one instance at the same time;
+//! - an array argument is NULL or points to as many valid elements as its length argument says
+//!   (`nvr`, `nx`, `ni`, `size`, ...), writable where the function writes to it, for the call;
+//! - a string is NULL or NUL-terminated and lives for the call;
+//! - an `fmi2FMUstate` is NULL or a state this FMU returned and not yet freed; an out-pointer
+//!   (`fmi2FMUstate*`, `size_t*`, `fmi2EventInfo*`, ...) is NULL or points to one writable value.
+//!
+//! Within that contract the functions check what can be checked (NULL, handles against the live
+//! registries, the magic of an instance) and refuse the rest with a status and a message.
+#![allow(non_snake_case)]
 
 use super::instance::{allowed, Instance, Interface, SavedState};
 use super::logger::Logger;
 use super::types::*;
+use super::variables::VariableKind;
 use std::cell::{Cell, RefCell};
 use std::collections::BTreeSet;
 use std::ffi::CStr;
@@ -61,12 +77,15 @@ unsafe fn instance<'a>(c: fmi2Component) -> Option<&'a mut Instance> {
 }
 
 /// Calls `body` on the instance behind `c` with panics caught.
-fn with_instance(
+///
+/// # Safety
+/// `c` must be NULL or a live instance of ours (the FMI contract).
+unsafe fn with_instance(
     c: fmi2Component,
     function: &str,
     body: impl FnOnce(&mut Instance) -> fmi2Status,
 ) -> fmi2Status {
-    // SAFETY: the FMI contract: `c` is NULL or a live instance of ours.
+    // SAFETY: per this function's contract, `c` is NULL or a live instance of ours.
     let Some(instance) = (unsafe { instance(c) }) else {
         return fmi2Error;
     };
@@ -135,6 +154,10 @@ pub extern "C" fn fmi2GetVersion() -> *const c_char {
     c"2.0".as_ptr()
 }
 
+/// `fmi2Instantiate` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Instantiate(
     instanceName: fmi2String,
@@ -191,6 +214,10 @@ pub unsafe extern "C" fn fmi2Instantiate(
     .unwrap_or(ptr::null_mut())
 }
 
+/// `fmi2FreeInstance` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
     // SAFETY: the FMI contract: `c` is NULL or a live instance of ours.
@@ -202,6 +229,10 @@ pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
     let _ = guarded(move || drop(instance));
 }
 
+/// `fmi2SetDebugLogging` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetDebugLogging(
     c: fmi2Component,
@@ -228,8 +259,12 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
     })
 }
 
+/// `fmi2SetupExperiment` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
-pub extern "C" fn fmi2SetupExperiment(
+pub unsafe extern "C" fn fmi2SetupExperiment(
     c: fmi2Component,
     _toleranceDefined: fmi2Boolean,
     _tolerance: fmi2Real,
@@ -247,30 +282,52 @@ pub extern "C" fn fmi2SetupExperiment(
     })
 }
 
+/// `fmi2EnterInitializationMode` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
-pub extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
+pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
     with_instance(c, "fmi2EnterInitializationMode", |i| {
         i.enter_initialization_mode()
     })
 }
 
+/// `fmi2ExitInitializationMode` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
-pub extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
+pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
     with_instance(c, "fmi2ExitInitializationMode", |i| {
         i.exit_initialization_mode()
     })
 }
 
+/// `fmi2Terminate` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
-pub extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
-    with_instance(c, "fmi2Terminate", |i| i.terminate())
+pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
+    // SAFETY: the FMI contract (module documentation): `c` is NULL or a live instance.
+    unsafe { with_instance(c, "fmi2Terminate", |i| i.terminate()) }
 }
 
+/// `fmi2Reset` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
-pub extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
-    with_instance(c, "fmi2Reset", |i| i.reset())
+pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
+    // SAFETY: the FMI contract (module documentation): `c` is NULL or a live instance.
+    unsafe { with_instance(c, "fmi2Reset", |i| i.reset()) }
 }
 
+/// `fmi2GetReal` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetReal(
     c: fmi2Component,
@@ -290,6 +347,10 @@ pub unsafe extern "C" fn fmi2GetReal(
     })
 }
 
+/// `fmi2SetReal` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetReal(
     c: fmi2Component,
@@ -309,8 +370,11 @@ pub unsafe extern "C" fn fmi2SetReal(
     })
 }
 
-/// Integer, Boolean and String access: no such variables here.
-fn non_real(
+/// String access: no such variables here.
+///
+/// # Safety
+/// As [`with_instance`]; `vr` holds `nvr` elements.
+unsafe fn non_real(
     c: fmi2Component,
     function: &str,
     allowed: u8,
@@ -330,28 +394,88 @@ fn non_real(
     })
 }
 
+/// `fmi2GetInteger` and `fmi2GetBoolean` (both `int` in C): the declared variables of `kind`.
+///
+/// # Safety
+/// The FMI contract: `vr` and `value` hold `nvr` elements each.
+unsafe fn get_discrete(
+    c: fmi2Component,
+    function: &str,
+    kind: VariableKind,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Integer,
+) -> fmi2Status {
+    with_instance(c, function, |i| {
+        // SAFETY: the FMI contract: vr and value hold nvr elements each.
+        let (Some(vrs), Some(values)) =
+            (unsafe { slice(vr, nvr) }, unsafe { slice_mut(value, nvr) })
+        else {
+            return null_argument(i, function, "vr or value");
+        };
+        i.get_discrete(function, kind, vrs, values)
+    })
+}
+
+/// `fmi2SetInteger` and `fmi2SetBoolean`.
+///
+/// # Safety
+/// The FMI contract: `vr` and `value` hold `nvr` elements each.
+unsafe fn set_discrete(
+    c: fmi2Component,
+    function: &str,
+    kind: VariableKind,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Integer,
+) -> fmi2Status {
+    with_instance(c, function, |i| {
+        // SAFETY: the FMI contract: vr and value hold nvr elements each.
+        let (Some(vrs), Some(values)) = (unsafe { slice(vr, nvr) }, unsafe { slice(value, nvr) })
+        else {
+            return null_argument(i, function, "vr or value");
+        };
+        i.trace(|| format!("{function}: {vrs:?} = {values:?}"));
+        i.set_discrete(function, kind, vrs, values)
+    })
+}
+
+/// `fmi2GetInteger` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
-pub extern "C" fn fmi2GetInteger(
+pub unsafe extern "C" fn fmi2GetInteger(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
     value: *mut fmi2Integer,
 ) -> fmi2Status {
-    non_real(c, "fmi2GetInteger", allowed::GET, vr, nvr, value.is_null())
+    // SAFETY: the FMI contract, passed on.
+    unsafe { get_discrete(c, "fmi2GetInteger", VariableKind::Integer, vr, nvr, value) }
 }
 
+/// `fmi2GetBoolean` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
-pub extern "C" fn fmi2GetBoolean(
+pub unsafe extern "C" fn fmi2GetBoolean(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
-    non_real(c, "fmi2GetBoolean", allowed::GET, vr, nvr, value.is_null())
+    // SAFETY: the FMI contract, passed on (fmi2Boolean is an int, like fmi2Integer).
+    unsafe { get_discrete(c, "fmi2GetBoolean", VariableKind::Boolean, vr, nvr, value) }
 }
 
+/// `fmi2GetString` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
-pub extern "C" fn fmi2GetString(
+pub unsafe extern "C" fn fmi2GetString(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -360,28 +484,42 @@ pub extern "C" fn fmi2GetString(
     non_real(c, "fmi2GetString", allowed::GET, vr, nvr, value.is_null())
 }
 
+/// `fmi2SetInteger` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
-pub extern "C" fn fmi2SetInteger(
+pub unsafe extern "C" fn fmi2SetInteger(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
     value: *const fmi2Integer,
 ) -> fmi2Status {
-    non_real(c, "fmi2SetInteger", allowed::SET, vr, nvr, value.is_null())
+    // SAFETY: the FMI contract, passed on.
+    unsafe { set_discrete(c, "fmi2SetInteger", VariableKind::Integer, vr, nvr, value) }
 }
 
+/// `fmi2SetBoolean` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
-pub extern "C" fn fmi2SetBoolean(
+pub unsafe extern "C" fn fmi2SetBoolean(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
     value: *const fmi2Boolean,
 ) -> fmi2Status {
-    non_real(c, "fmi2SetBoolean", allowed::SET, vr, nvr, value.is_null())
+    // SAFETY: the FMI contract, passed on (fmi2Boolean is an int, like fmi2Integer).
+    unsafe { set_discrete(c, "fmi2SetBoolean", VariableKind::Boolean, vr, nvr, value) }
 }
 
+/// `fmi2SetString` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
-pub extern "C" fn fmi2SetString(
+pub unsafe extern "C" fn fmi2SetString(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
@@ -430,6 +568,10 @@ fn saved_state<'a>(handle: fmi2FMUstate) -> Option<&'a SavedState> {
     saved.is_valid().then_some(saved)
 }
 
+/// `fmi2GetFMUstate` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetFMUstate(
     c: fmi2Component,
@@ -458,6 +600,10 @@ pub unsafe extern "C" fn fmi2GetFMUstate(
     })
 }
 
+/// `fmi2SetFMUstate` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstate) -> fmi2Status {
     const F: &str = "fmi2SetFMUstate";
@@ -467,6 +613,10 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstat
     })
 }
 
+/// `fmi2FreeFMUstate` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeFMUstate(
     c: fmi2Component,
@@ -492,6 +642,10 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
     })
 }
 
+/// `fmi2SerializedFMUstateSize` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
     c: fmi2Component,
@@ -512,6 +666,10 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
     })
 }
 
+/// `fmi2SerializeFMUstate` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SerializeFMUstate(
     c: fmi2Component,
@@ -537,6 +695,10 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
     })
 }
 
+/// `fmi2DeSerializeFMUstate` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     c: fmi2Component,
@@ -564,6 +726,10 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     })
 }
 
+/// `fmi2GetDirectionalDerivative` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     c: fmi2Component,
@@ -592,8 +758,12 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     })
 }
 
+/// `fmi2SetRealInputDerivatives` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
-pub extern "C" fn fmi2SetRealInputDerivatives(
+pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     c: fmi2Component,
     _vr: *const fmi2ValueReference,
     _nvr: usize,
@@ -610,8 +780,12 @@ pub extern "C" fn fmi2SetRealInputDerivatives(
     })
 }
 
+/// `fmi2GetRealOutputDerivatives` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
-pub extern "C" fn fmi2GetRealOutputDerivatives(
+pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
     c: fmi2Component,
     _vr: *const fmi2ValueReference,
     _nvr: usize,
@@ -628,8 +802,12 @@ pub extern "C" fn fmi2GetRealOutputDerivatives(
     })
 }
 
+/// `fmi2DoStep` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
-pub extern "C" fn fmi2DoStep(
+pub unsafe extern "C" fn fmi2DoStep(
     c: fmi2Component,
     currentCommunicationPoint: fmi2Real,
     communicationStepSize: fmi2Real,
@@ -641,14 +819,22 @@ pub extern "C" fn fmi2DoStep(
     })
 }
 
+/// `fmi2CancelStep` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
-pub extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
+pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
     // Steps are synchronous, so the state in which cancelling is allowed (Step In Progress) never occurs.
     with_instance(c, "fmi2CancelStep", |i| {
         i.unsupported("fmi2CancelStep", 0, "steps are synchronous")
     })
 }
 
+/// `fmi2GetStatus` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStatus(
     c: fmi2Component,
@@ -667,6 +853,10 @@ pub unsafe extern "C" fn fmi2GetStatus(
     })
 }
 
+/// `fmi2GetRealStatus` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetRealStatus(
     c: fmi2Component,
@@ -690,6 +880,10 @@ pub unsafe extern "C" fn fmi2GetRealStatus(
     })
 }
 
+/// `fmi2GetIntegerStatus` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetIntegerStatus(
     c: fmi2Component,
@@ -708,6 +902,10 @@ pub unsafe extern "C" fn fmi2GetIntegerStatus(
     })
 }
 
+/// `fmi2GetBooleanStatus` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetBooleanStatus(
     c: fmi2Component,
@@ -731,6 +929,10 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
     })
 }
 
+/// `fmi2GetStringStatus` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStringStatus(
     c: fmi2Component,
@@ -751,11 +953,20 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
 
 // ---------------------------------------------------------------- Model Exchange
 
+/// `fmi2EnterEventMode` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
-pub extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
-    with_instance(c, "fmi2EnterEventMode", |i| i.enter_event_mode())
+pub unsafe extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
+    // SAFETY: the FMI contract (module documentation): `c` is NULL or a live instance.
+    unsafe { with_instance(c, "fmi2EnterEventMode", |i| i.enter_event_mode()) }
 }
 
+/// `fmi2NewDiscreteStates` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2NewDiscreteStates(
     c: fmi2Component,
@@ -766,16 +977,18 @@ pub unsafe extern "C" fn fmi2NewDiscreteStates(
         if eventInfo.is_null() {
             return null_argument(i, F, "fmi2EventInfo");
         }
-        if let Err(e) = i.new_discrete_states() {
-            return e;
-        }
+        let update = match i.new_discrete_states() {
+            Ok(update) => update,
+            Err(e) => return e,
+        };
+        let flag = |b: bool| if b { fmi2True } else { fmi2False };
         let info = fmi2EventInfo {
-            newDiscreteStatesNeeded: fmi2False,
-            terminateSimulation: fmi2False,
+            newDiscreteStatesNeeded: flag(update.new_discrete_states_needed),
+            terminateSimulation: flag(update.terminate_simulation),
             nominalsOfContinuousStatesChanged: fmi2False,
-            valuesOfContinuousStatesChanged: fmi2False,
-            nextEventTimeDefined: fmi2False,
-            nextEventTime: 0.0,
+            valuesOfContinuousStatesChanged: flag(update.values_of_continuous_states_changed),
+            nextEventTimeDefined: flag(update.next_event_time.is_some()),
+            nextEventTime: update.next_event_time.unwrap_or(0.0),
         };
         // SAFETY: checked non-NULL; the importer passes a pointer to one fmi2EventInfo.
         unsafe { *eventInfo = info };
@@ -783,13 +996,21 @@ pub unsafe extern "C" fn fmi2NewDiscreteStates(
     })
 }
 
+/// `fmi2EnterContinuousTimeMode` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
-pub extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
+pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
     with_instance(c, "fmi2EnterContinuousTimeMode", |i| {
         i.enter_continuous_time_mode()
     })
 }
 
+/// `fmi2CompletedIntegratorStep` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
     c: fmi2Component,
@@ -816,11 +1037,20 @@ pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
     })
 }
 
+/// `fmi2SetTime` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
-pub extern "C" fn fmi2SetTime(c: fmi2Component, time: fmi2Real) -> fmi2Status {
-    with_instance(c, "fmi2SetTime", |i| i.set_time(time))
+pub unsafe extern "C" fn fmi2SetTime(c: fmi2Component, time: fmi2Real) -> fmi2Status {
+    // SAFETY: the FMI contract (module documentation): `c` is NULL or a live instance.
+    unsafe { with_instance(c, "fmi2SetTime", |i| i.set_time(time)) }
 }
 
+/// `fmi2SetContinuousStates` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetContinuousStates(
     c: fmi2Component,
@@ -837,6 +1067,10 @@ pub unsafe extern "C" fn fmi2SetContinuousStates(
     })
 }
 
+/// `fmi2GetDerivatives` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetDerivatives(
     c: fmi2Component,
@@ -853,6 +1087,10 @@ pub unsafe extern "C" fn fmi2GetDerivatives(
     })
 }
 
+/// `fmi2GetEventIndicators` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetEventIndicators(
     c: fmi2Component,
@@ -869,6 +1107,10 @@ pub unsafe extern "C" fn fmi2GetEventIndicators(
     })
 }
 
+/// `fmi2GetContinuousStates` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetContinuousStates(
     c: fmi2Component,
@@ -885,6 +1127,10 @@ pub unsafe extern "C" fn fmi2GetContinuousStates(
     })
 }
 
+/// `fmi2GetNominalsOfContinuousStates` of FMI 2.0.
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
     c: fmi2Component,

@@ -8,9 +8,9 @@
 //! `fmi2Discard` (state StepFailed, `fmi2Terminated` true).
 
 use super::logger::{Logger, CATEGORY_CALLS};
-use super::model::{Clock, Model, StepOutcome};
+use super::model::{Clock, EventUpdate, Model, StepOutcome};
 use super::types::*;
-use super::variables::{Causality, Initial, ModelInfo, Variability, VariableInfo};
+use super::variables::{Causality, Initial, ModelInfo, Variability, VariableInfo, VariableKind};
 
 /// The states of the FMI 2.0 state machines (Co-Simulation and Model Exchange) that this FMU can
 /// be in (no asynchronous steps, so never Step In Progress or Step Canceled; nothing is fatal).
@@ -310,8 +310,15 @@ impl Instance {
             None => Err(self.fail(
                 function,
                 &format!(
-                    "unknown value reference {vr} (model {} has Real references 0..{})",
+                    "unknown value reference {vr} (model {} has {}references 0..{})",
                     self.info.model_identifier,
+                    if self.info.has_kind(VariableKind::Integer)
+                        || self.info.has_kind(VariableKind::Boolean)
+                    {
+                        ""
+                    } else {
+                        "Real "
+                    },
                     self.info.variables.len()
                 ),
             )),
@@ -324,7 +331,7 @@ impl Instance {
             return e;
         }
         for (vr, value) in vrs.iter().zip(values.iter_mut()) {
-            let variable = match self.variable(F, *vr) {
+            let variable = match self.variable_of(F, *vr, VariableKind::Real) {
                 Ok(v) => v,
                 Err(e) => return e,
             };
@@ -366,6 +373,57 @@ impl Instance {
         }
     }
 
+    /// The variable `vr`, refused unless it is of `kind` (each type has its own functions).
+    fn variable_of(
+        &mut self,
+        function: &str,
+        vr: u32,
+        kind: VariableKind,
+    ) -> Result<&'static VariableInfo, fmi2Status> {
+        let variable = self.variable(function, vr)?;
+        if variable.kind == kind {
+            return Ok(variable);
+        }
+        Err(self.fail(
+            function,
+            &format!(
+                "{} is a {} variable: use fmi2Get{}/fmi2Set{}",
+                variable.name,
+                variable.kind.name(),
+                variable.kind.name(),
+                variable.kind.name()
+            ),
+        ))
+    }
+
+    /// Refuses setting `vr` now unless it is a settable variable of `kind`.
+    fn check_settable(
+        &mut self,
+        function: &str,
+        vr: u32,
+        kind: VariableKind,
+    ) -> Result<&'static VariableInfo, fmi2Status> {
+        let variable = self.variable_of(function, vr, kind)?;
+        if variable.causality == Causality::Independent {
+            let why = format!(
+                "{} is the independent variable (causality independent): it cannot be set with {function}; its value is the instance's time, given by fmi2SetupExperiment's startTime, fmi2SetTime (Model Exchange) and fmi2DoStep (Co-Simulation)",
+                variable.name
+            );
+            return Err(self.fail(function, &why));
+        }
+        if !self.settable(variable) {
+            let why = format!(
+                "{} ({:?}, {:?}) cannot be set in state {}",
+                variable.name,
+                variable.causality,
+                variable.variability,
+                self.state.name()
+            );
+            return Err(self.fail(function, &why));
+        }
+        Ok(variable)
+    }
+
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> fmi2Status {
         const F: &str = "fmi2SetReal";
         if let Err(e) = self.check_state(F, allowed::SET) {
@@ -373,27 +431,10 @@ impl Instance {
         }
         // Check everything first, so that a refused call changes nothing.
         for (vr, value) in vrs.iter().zip(values) {
-            let variable = match self.variable(F, *vr) {
+            let variable = match self.check_settable(F, *vr, VariableKind::Real) {
                 Ok(v) => v,
                 Err(e) => return e,
             };
-            if variable.causality == Causality::Independent {
-                let why = format!(
-                    "{} is the independent variable (causality independent): it cannot be set with fmi2SetReal; its value is the instance's time, given by fmi2SetupExperiment's startTime, fmi2SetTime (Model Exchange) and fmi2DoStep (Co-Simulation)",
-                    variable.name
-                );
-                return self.fail(F, &why);
-            }
-            if !self.settable(variable) {
-                let why = format!(
-                    "{} ({:?}, {:?}) cannot be set in state {}",
-                    variable.name,
-                    variable.causality,
-                    variable.variability,
-                    self.state.name()
-                );
-                return self.fail(F, &why);
-            }
             if !value.is_finite() {
                 return self.fail(
                     F,
@@ -410,8 +451,84 @@ impl Instance {
         fmi2OK
     }
 
-    /// Integer, Boolean and String access: these FMUs have only Real variables, so any reference
-    /// is unknown (and zero references are fine).
+    /// The checks of an Integer or Boolean access: state, then (for a model without such
+    /// variables, with the message it always had) the kind of every reference.
+    fn check_typed_access(
+        &mut self,
+        function: &str,
+        allowed: u8,
+        kind: VariableKind,
+        vrs: &[u32],
+    ) -> Result<(), fmi2Status> {
+        if !self.info.has_kind(kind) {
+            return match self.access_non_real(function, allowed, vrs) {
+                fmi2OK => Ok(()),
+                refused => Err(refused),
+            };
+        }
+        self.check_state(function, allowed)
+    }
+
+    /// `fmi2GetInteger` (as `i32`) and `fmi2GetBoolean` (0 or 1): the declared variables of that
+    /// type, from the model's hooks.
+    pub fn get_discrete(
+        &mut self,
+        function: &str,
+        kind: VariableKind,
+        vrs: &[u32],
+        values: &mut [i32],
+    ) -> fmi2Status {
+        if let Err(e) = self.check_typed_access(function, allowed::GET, kind, vrs) {
+            return e;
+        }
+        let clock = self.clock();
+        for (vr, value) in vrs.iter().zip(values.iter_mut()) {
+            let variable = match self.variable_of(function, *vr, kind) {
+                Ok(v) => v,
+                Err(e) => return e,
+            };
+            let got = match kind {
+                VariableKind::Boolean => self.model.get_boolean(*vr, &clock).map(i32::from),
+                _ => self.model.get_integer(*vr, &clock),
+            };
+            match got {
+                Ok(v) => *value = v,
+                Err(message) => {
+                    return self.fail(function, &format!("{}: {message}", variable.name))
+                }
+            }
+        }
+        fmi2OK
+    }
+
+    /// `fmi2SetInteger` and `fmi2SetBoolean` (any non-zero is true, as in C): all checked first,
+    /// so that a refused call changes nothing.
+    pub fn set_discrete(
+        &mut self,
+        function: &str,
+        kind: VariableKind,
+        vrs: &[u32],
+        values: &[i32],
+    ) -> fmi2Status {
+        if let Err(e) = self.check_typed_access(function, allowed::SET, kind, vrs) {
+            return e;
+        }
+        for vr in vrs {
+            if let Err(e) = self.check_settable(function, *vr, kind) {
+                return e;
+            }
+        }
+        for (vr, value) in vrs.iter().zip(values) {
+            match kind {
+                VariableKind::Boolean => self.model.set_boolean(*vr, *value != 0),
+                _ => self.model.set_integer(*vr, *value),
+            }
+        }
+        fmi2OK
+    }
+
+    /// String access, and Integer or Boolean access to a model without such variables: any
+    /// reference is unknown (and zero references are fine).
     pub fn access_non_real(&mut self, function: &str, allowed: u8, vrs: &[u32]) -> fmi2Status {
         if let Err(e) = self.check_state(function, allowed) {
             return e;
@@ -536,10 +653,15 @@ impl Instance {
         fmi2OK
     }
 
-    /// `fmi2NewDiscreteStates`: these models have no discrete states, no state events and no
-    /// time events (a finite-horizon gain is continuous in time, also at the horizon's end).
-    pub fn new_discrete_states(&mut self) -> Result<(), fmi2Status> {
-        self.check_model_exchange("fmi2NewDiscreteStates", allowed::NEW_DISCRETE_STATES)
+    /// `fmi2NewDiscreteStates`: the model updates its discrete states (by default it has none, no
+    /// state events and no time events).
+    pub fn new_discrete_states(&mut self) -> Result<EventUpdate, fmi2Status> {
+        const F: &str = "fmi2NewDiscreteStates";
+        self.check_model_exchange(F, allowed::NEW_DISCRETE_STATES)?;
+        let clock = self.clock();
+        self.model
+            .update_discrete_states(&clock)
+            .map_err(|message| self.fail(F, &message))
     }
 
     /// `fmi2EnterContinuousTimeMode`.
@@ -672,20 +794,34 @@ impl Instance {
         fmi2OK
     }
 
-    /// `fmi2GetEventIndicators`: these models have none.
-    pub fn get_event_indicators(&mut self, indicators: &[f64]) -> fmi2Status {
+    /// `fmi2GetEventIndicators`: as many as the description declares, from the model's hook.
+    pub fn get_event_indicators(&mut self, indicators: &mut [f64]) -> fmi2Status {
         const F: &str = "fmi2GetEventIndicators";
         if let Err(e) = self.check_model_exchange(F, allowed::GET_EVENT_INDICATORS) {
             return e;
         }
-        if !indicators.is_empty() {
-            return self.fail(
-                F,
-                &format!(
+        let declared = self.info.event_indicators;
+        if indicators.len() != declared {
+            let why = if declared == 0 {
+                format!(
                     "ni = {}, but this model has no event indicators (numberOfEventIndicators = 0)",
                     indicators.len()
-                ),
-            );
+                )
+            } else {
+                format!(
+                    "ni = {}, but {} has {declared} event indicators",
+                    indicators.len(),
+                    self.info.model_identifier
+                )
+            };
+            return self.fail(F, &why);
+        }
+        let clock = self.clock();
+        if let Err(message) = self.model.event_indicators(&clock, indicators) {
+            return self.fail(F, &message);
+        }
+        if let Some(bad) = indicators.iter().find(|v| !v.is_finite()) {
+            return self.fail(F, &not_finite("an event indicator", *bad));
         }
         fmi2OK
     }
@@ -852,6 +988,11 @@ impl Instance {
         .and_then(|saved| {
             let mut scratch = (self.create)();
             scratch.restore_state(&saved.model);
+            if scratch.save_state() != saved.model {
+                return Err(
+                    "the serialized state holds a value its variable cannot take (an Integer that is not an integer, a Boolean that is not 0 or 1)".into(),
+                );
+            }
             let initialized =
                 !matches!(saved.state, State::Instantiated | State::InitializationMode);
             if initialized {

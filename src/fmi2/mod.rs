@@ -3,11 +3,13 @@
 //! machine and logging. It serves any [`Model`]; it knows nothing about pendulums.
 
 pub mod exports;
+#[cfg(test)]
+mod generic_tests;
 pub mod instance;
 pub mod logger;
 pub mod model;
 pub mod types;
 pub mod variables;
 
-pub use model::{Clock, Model, ModelFactory, StepOutcome, ValueArray};
-pub use variables::{Causality, Initial, ModelInfo, Variability, VariableInfo};
+pub use model::{Clock, EventUpdate, Model, ModelFactory, StepOutcome, ValueArray};
+pub use variables::{Causality, Initial, ModelInfo, Variability, VariableInfo, VariableKind};

@@ -39,6 +39,27 @@ pub trait ValueArray {
     fn restore_from(&mut self, values: &[f64]) -> bool;
     /// How many values there are.
     fn count(&self) -> usize;
+    /// The Integer variable `vr`, `None` for any other reference.
+    fn get_integer(&self, vr: u32) -> Option<i32>;
+    /// Sets Integer variable `vr`; `false` for any other reference.
+    fn set_integer(&mut self, vr: u32, value: i32) -> bool;
+    /// The Boolean variable `vr`, `None` for any other reference.
+    fn get_boolean(&self, vr: u32) -> Option<bool>;
+    /// Sets Boolean variable `vr`; `false` for any other reference.
+    fn set_boolean(&mut self, vr: u32, value: bool) -> bool;
+}
+
+/// What `fmi2NewDiscreteStates` reports after the model updated its discrete states.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EventUpdate {
+    /// Another round of discrete-state updates is needed at this instant.
+    pub new_discrete_states_needed: bool,
+    /// The model cannot go on (e.g. it reached a final mode).
+    pub terminate_simulation: bool,
+    /// The event changed continuous states (e.g. a bounce reversed a velocity).
+    pub values_of_continuous_states_changed: bool,
+    /// The time of the next time event, if any.
+    pub next_event_time: Option<f64>,
 }
 
 /// One FMU's behaviour. Errors are messages for the importer's logger.
@@ -76,6 +97,42 @@ pub trait Model {
         known: u32,
         clock: &Clock,
     ) -> Result<f64, String>;
+
+    /// The Integer variable `vr` (known to be one) at `clock`; by default its stored value.
+    fn get_integer(&mut self, vr: u32, _clock: &Clock) -> Result<i32, String> {
+        self.values()
+            .get_integer(vr)
+            .ok_or_else(|| format!("unknown value reference {vr}"))
+    }
+
+    /// Stores `value` for Integer variable `vr` (known to be one and settable now).
+    fn set_integer(&mut self, vr: u32, value: i32) {
+        self.values_mut().set_integer(vr, value);
+    }
+
+    /// The Boolean variable `vr` (known to be one) at `clock`; by default its stored value.
+    fn get_boolean(&mut self, vr: u32, _clock: &Clock) -> Result<bool, String> {
+        self.values()
+            .get_boolean(vr)
+            .ok_or_else(|| format!("unknown value reference {vr}"))
+    }
+
+    /// Stores `value` for Boolean variable `vr` (known to be one and settable now).
+    fn set_boolean(&mut self, vr: u32, value: bool) {
+        self.values_mut().set_boolean(vr, value);
+    }
+
+    /// Model Exchange: the event indicators at `clock` into `out` (as many as the description's
+    /// `numberOfEventIndicators`: none by default).
+    fn event_indicators(&mut self, _clock: &Clock, _out: &mut [f64]) -> Result<(), String> {
+        Ok(())
+    }
+
+    /// Model Exchange, Event Mode: update the discrete states at `clock` (`fmi2NewDiscreteStates`);
+    /// by default there are none to update.
+    fn update_discrete_states(&mut self, _clock: &Clock) -> Result<EventUpdate, String> {
+        Ok(EventUpdate::default())
+    }
 
     /// The numbers of the model's own that are not variables (e.g. a warned-once flag), for FMU
     /// states; none by default.

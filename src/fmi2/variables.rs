@@ -27,10 +27,44 @@ pub enum Initial {
     Calculated,
 }
 
-/// One `ScalarVariable` of type Real.
+/// The type of a variable (the element inside its `ScalarVariable`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VariableKind {
+    Real,
+    Integer,
+    Boolean,
+}
+
+impl VariableKind {
+    /// The name of the FMI functions that access it (`fmi2GetInteger` says `Integer`).
+    pub fn name(self) -> &'static str {
+        match self {
+            VariableKind::Real => "Real",
+            VariableKind::Integer => "Integer",
+            VariableKind::Boolean => "Boolean",
+        }
+    }
+}
+
+/// The Integer an FMU state's number stands for: `None` unless it is an integer in range.
+pub fn integer_of(x: f64) -> Option<i32> {
+    (x.fract() == 0.0 && x >= f64::from(i32::MIN) && x <= f64::from(i32::MAX)).then_some(x as i32)
+}
+
+/// The Boolean an FMU state's number stands for: `None` unless it is 0 or 1.
+pub fn boolean_of(x: f64) -> Option<bool> {
+    match x {
+        0.0 => Some(false),
+        1.0 => Some(true),
+        _ => None,
+    }
+}
+
+/// One `ScalarVariable`. A Boolean start is 0 or 1, an Integer start its exact value.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VariableInfo {
     pub name: &'static str,
+    pub kind: VariableKind,
     pub value_reference: u32,
     pub causality: Causality,
     pub variability: Variability,
@@ -47,7 +81,7 @@ pub struct ModelInfo {
     pub guid: &'static str,
     /// The packaged `modelDescription.xml`.
     pub model_description_xml: &'static str,
-    /// Indexed by value reference (build.rs guarantees references 0..n in order).
+    /// Indexed by value reference (build.rs guarantees references 0..n in order over every type).
     pub variables: &'static [VariableInfo],
     pub log_categories: &'static [&'static str],
     pub default_start_time: f64,
@@ -64,11 +98,18 @@ pub struct ModelInfo {
     pub derivatives: &'static [u32],
     /// The nominal values of the continuous states, in the order of `continuous_states`.
     pub nominals: &'static [f64],
+    /// `numberOfEventIndicators`.
+    pub event_indicators: usize,
 }
 
 impl ModelInfo {
     pub fn variable(&self, value_reference: u32) -> Option<&'static VariableInfo> {
         self.variables.get(value_reference as usize)
+    }
+
+    /// Whether the model has a variable of this kind.
+    pub fn has_kind(&self, kind: VariableKind) -> bool {
+        self.variables.iter().any(|v| v.kind == kind)
     }
 
     pub fn variable_by_name(&self, name: &str) -> Option<&'static VariableInfo> {

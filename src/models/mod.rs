@@ -9,6 +9,13 @@ pub mod documentation;
 // as a child module whose items it re-exports; then `REGISTRY` and `MODEL_IDENTIFIERS`.
 include!(concat!(env!("OUT_DIR"), "/model_descriptions.rs"));
 
+/// Models of the library's own tests, never shipped (`tests/models/`): they prove the FMI layer's
+/// generic paths (events, Integer and Boolean variables) that the shipped models do not take.
+#[cfg(test)]
+pub(crate) mod test_models {
+    include!(concat!(env!("OUT_DIR"), "/test_model_descriptions.rs"));
+}
+
 use crate::fmi2::ModelFactory;
 use crate::physics::cartpole::CartPole;
 use crate::physics::cartpole::State;
