@@ -21,6 +21,6 @@ result = simulate_fmu(
 )
 
 final = result[-1]
-print(f"K_theta = {final['K_theta']:.5f} (MODEL.md: -17.86601)")
+print(f"K_theta = {final['K_theta']:.5f} (docs/model.md: -17.86601)")
 print(f"peak |F| = {abs(result['F']).max():.3f} N")
 print(f"final: t={final['time']:.2f} x={final['x']:.6f} x_dot={final['x_dot']:.3e} theta={final['theta']:.3e}")

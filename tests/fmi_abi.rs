@@ -261,7 +261,7 @@ fn start_values_read_back_in_initialization_mode() {
     }
 }
 
-/// The calculated outputs in Initialization Mode, against MODEL.md's formulas and gains.
+/// The calculated outputs in Initialization Mode, against docs/model.md's formulas and gains.
 #[test]
 fn calculated_outputs_in_initialization_mode() {
     // Example 1: E = m g l cos(0.1), the cart and pendulum at rest.

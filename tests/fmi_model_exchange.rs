@@ -107,7 +107,7 @@ fn derivatives(fmu: &Fmu) -> [f64; 4] {
     dx
 }
 
-/// MODEL.md's right-hand side, written here again from its equations.
+/// docs/model.md's right-hand side, written here again from its equations.
 fn rhs(w: [f64; 4], force: f64) -> [f64; 4] {
     let (big_m, m, l, i, g) = (0.5, 0.2, 0.3, 0.006, 10.0);
     let (j, s) = (i + m * l * l, big_m + m);

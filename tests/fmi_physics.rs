@@ -1,4 +1,4 @@
-//! The physics through the C ABI: MODEL.md's examples checked against its reference numbers, its
+//! The physics through the C ABI: docs/model.md's examples checked against its reference numbers, its
 //! formulas (energy, momentum, B) and an independent RK2 written from its equations; the
 //! controller's law; divergence (figure 8); the finite horizon; several instances and threads.
 
@@ -36,7 +36,7 @@ fn example_1_conserves_energy_and_swings_through_the_bottom() {
         t += 0.01;
         let w = fmu.state();
         let e = fmu.get("E");
-        assert_rel(e, PAPER.energy(&w), 1e-12, "E output vs MODEL.md's formula");
+        assert_rel(e, PAPER.energy(&w), 1e-12, "E vs docs/model.md's formula");
         drift = drift.max((e - e0).abs());
         momentum = momentum.max(PAPER.momentum(&w).abs());
         min_cos = min_cos.min(w[2].cos());
@@ -53,7 +53,7 @@ fn example_1_conserves_energy_and_swings_through_the_bottom() {
             }
         }
     }
-    // MODEL.md: drift about 1e-5 at h = 1e-3 over 10 s.
+    // docs/model.md: drift about 1e-5 at h = 1e-3 over 10 s.
     assert!(drift < 1e-4, "energy drift {drift:e}");
     assert!(
         drift > 0.0,
@@ -110,7 +110,7 @@ fn example_4_balances_with_modelmd_gain() {
         assert_rel(k[i], K_EXAMPLE_4[i], 1e-5, &format!("example 4 K[{i}]"));
     }
     // The control evaluated at every RK2 stage (the paper's continuous feedback), against the
-    // reference RK2 with MODEL.md's (rounded) gain, after 2 s.
+    // reference RK2 with docs/model.md's (rounded) gain, after 2 s.
     let t = fmu.run(0.0, 0.01, 200);
     let law = |w: &[f64; 4]| lqr_force(&K_EXAMPLE_4, w);
     let reference = PAPER.simulate([-2.0, 2.0, 1.0, 0.0], 0.001, 2000, &law);
@@ -252,7 +252,7 @@ fn controller_output_is_minus_k_times_error() {
 }
 
 /// The infinite-horizon gain for other weights and a plant with friction, against the reference
-/// Riccati sweep run long enough to converge (MODEL.md: P(t) tends to the stabilising solution),
+/// Riccati sweep run long enough to converge (docs/model.md: P(t) tends to the stabilising solution),
 /// and the exact property K_x = -sqrt(q_x / r) (the (1,1) entry of the algebraic Riccati equation,
 /// since A's first column is zero).
 #[test]
@@ -398,7 +398,7 @@ fn figure_8_diverges_with_discard() {
         "last successful time {last} within the failed step [{t_fail}, {})",
         t_fail + h
     );
-    // The reference RK2 (MODEL.md gain) diverges before 10 s too. The exact instant is not
+    // The reference RK2 (docs/model.md gain) diverges before 10 s too. The exact instant is not
     // comparable: in the last tenths of a second the cart is at ~1e4 m, the pendulum spins at
     // ~1e3 rad/s and the explicit RK2 step itself goes unstable, so rounding decides when.
     let mut w: [f64; 4] = [0.0, 0.0, 1.5, 0.0];
@@ -550,14 +550,14 @@ fn finite_horizon_gain_schedule() {
             k0[i],
             K_EXAMPLE_4[i],
             1e-6,
-            &format!("K(0)[{i}] vs MODEL.md"),
+            &format!("K(0)[{i}] vs docs/model.md"),
         );
     }
     assert_eq!(fmu.exit_init(), fmi2OK);
     assert_eq!(fmu.gain(), k0);
 
     // Near T = 10 with P(T) = 0: P(T - s) = s Q + s^2/2 (A'Q + QA) + O(s^3), so
-    // K(T - s) = B'P(T - s)/r (Q = I, r = 1) -> 0, computed here from MODEL.md's A and B.
+    // K(T - s) = B'P(T - s)/r (Q = I, r = 1) -> 0, computed here from docs/model.md's A and B.
     let a = PAPER.a_matrix();
     let b = PAPER.b_vector();
     let k_near_end = |s: f64| -> [f64; 4] {
@@ -635,14 +635,14 @@ fn finite_horizon_gain_schedule() {
 
 #[test]
 fn finite_horizon_terminal_weight_gives_b_transpose_q() {
-    // P(T) = Q = I: K(T) = B'Q / r = B' = [0, 1.818182, 0, -4.545455] (MODEL.md).
+    // P(T) = Q = I: K(T) = B'Q / r = B' = [0, 1.818182, 0, -4.545455] (docs/model.md).
     let fmu = finite_horizon_controller(1.0);
     fmu.initialize();
     assert_eq!(fmu.do_step(0.0, 10.0), fmi2OK);
     let k = fmu.gain();
     let b = PAPER.b_vector();
-    assert_rel(b[1], 1.818182, 1e-6, "MODEL.md B[1]");
-    assert_rel(b[3], -4.545455, 1e-6, "MODEL.md B[3]");
+    assert_rel(b[1], 1.818182, 1e-6, "docs/model.md B[1]");
+    assert_rel(b[3], -4.545455, 1e-6, "docs/model.md B[3]");
     for j in 0..4 {
         assert_close(
             k[j],
@@ -707,14 +707,14 @@ fn finite_horizon_closed_loop() {
 }
 
 /// The closed loop with a short finite horizon, where K(t) changes a lot, against a reference:
-/// the Riccati sweep and the closed-loop RK2 written from MODEL.md, with the time-varying gain
+/// the Riccati sweep and the closed-loop RK2 written from docs/model.md, with the time-varying gain
 /// interpolated linearly and evaluated at both RK2 stages at their own times (t and t + dt/2).
 #[test]
 fn finite_horizon_closed_loop_matches_reference_riccati_and_rk2() {
     let horizon = 2.0;
     let h = 0.001;
     let table = reference_gain_table(&PAPER, [1.0; 4], 1.0, 0.0, horizon, h);
-    // Sanity of the reference: a 10 s sweep converges to MODEL.md's example 4 gain.
+    // Sanity of the reference: a 10 s sweep converges to docs/model.md's example 4 gain.
     let long = reference_gain_table(&PAPER, [1.0; 4], 1.0, 0.0, 10.0, h);
     for j in 0..4 {
         assert_rel(

@@ -383,7 +383,7 @@ fn invalid_parameters_are_refused_naming_the_parameter() {
 
 #[test]
 fn boundary_values_are_valid() {
-    // I = 0, g = 0, c = 0, b = 0 are allowed for the plant (MODEL.md: D > 0 still holds).
+    // I = 0, g = 0, c = 0, b = 0 are allowed for the plant (docs/model.md: D > 0 still holds).
     let fmu = Fmu::new(Model::InvertedPendulum);
     assert_eq!(
         fmu.set_reals(&[
@@ -406,7 +406,7 @@ fn boundary_values_are_valid() {
     assert!(fmu.records_with(fmi2Error).is_empty());
 }
 
-/// MODEL.md's hazard: a backward RK2 Riccati sweep with a step far too coarse for the closed-loop
+/// docs/model.md's hazard: a backward RK2 Riccati sweep with a step far too coarse for the closed-loop
 /// rates must be sub-stepped (and then give the right gain) or refused with a message naming
 /// h_riccati, never hand out a wrong gain silently.
 #[test]
@@ -433,7 +433,7 @@ fn coarse_riccati_step_is_substepped_or_refused() {
             status
         };
         if status == fmi2OK {
-            // 10 s is long enough for K(0) to be the infinite-horizon gain (MODEL.md).
+            // 10 s is long enough for K(0) to be the infinite-horizon gain (docs/model.md).
             for i in 0..4 {
                 assert_rel(
                     k[i],

@@ -1,6 +1,6 @@
 //! The co-simulation master (`pendulum_fmu::master`, the `simulate` command) on our three FMUs,
 //! packaged here from the freshly built cdylib, checked against independent references: the
-//! reference plant of tests/common (MODEL.md's equations and RK2, not src/physics), the FMU's own
+//! reference plant of tests/common (docs/model.md's equations and RK2, not src/physics), the FMU's own
 //! documented behaviour, and the CLI's exit status and messages on the error paths.
 
 mod common;

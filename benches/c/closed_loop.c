@@ -1,4 +1,4 @@
-/* The practical floor of row 1: the closed loop of pendulum-fmu (nonlinear cart-pole of MODEL.md,
+/* The practical floor of row 1: the closed loop of pendulum-fmu (nonlinear cart-pole of docs/model.md,
  * LQR law u = -K (w - w_ref) evaluated at both RK2 stages, explicit midpoint rule), written as
  * plain C with the same arithmetic as src/physics (cartpole.rs `derivatives`, rk2.rs,
  * lqr.rs `GainSchedule::control`). benches/step.rs compiles it at run time with `cc -O2`. */

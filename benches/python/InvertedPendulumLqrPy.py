@@ -1,8 +1,8 @@
-"""Row 4's peer: the closed loop of InvertedPendulumLqr (nonlinear cart-pole of MODEL.md, LQR law
+"""Row 4's peer: the closed loop of InvertedPendulumLqr (nonlinear cart-pole of docs/model.md, LQR law
 u = -K (w - w_ref) at both stages of the explicit midpoint rule, ceil(H/h) substeps per
 communication step) written in plain Python and exported as an FMI 2.0 Co-Simulation FMU with
 pythonfmu (`pythonfmu build -f InvertedPendulumLqrPy.py`). The gain is a parameter (default: the
-paper's example 4, Q = I, R = 1, MODEL.md's K), since row 4 measures the step, not the design.
+paper's example 4, Q = I, R = 1, docs/model.md's K), since row 4 measures the step, not the design.
 """
 import math
 

@@ -1,5 +1,5 @@
 """The paper author's method (X. Chen, HKUST 2021), re-implemented here in Python/numpy from the
-paper's algorithm, with MODEL.md's corrected equations (errata 1-4), for row 3 of BENCHMARKS.md:
+paper's algorithm, with docs/model.md's corrected equations (errata 1-4), for row 3 of BENCHMARKS.md:
 
 1. the finite-horizon LQR gain by the backward explicit-midpoint RK2 sweep of the Riccati
    differential equation (paper eq. 26) with step h from P(T) = terminal_weight * Q, keeping P
@@ -51,7 +51,7 @@ def riccati_sweep(A, B, Q, R, horizon, h, terminal_weight=0.0):
 
 
 def rhs(w, F, M, m, l, I, g, c, b):
-    """MODEL.md's nonlinear plant solved for the accelerations (erratum 1: cos on the force)."""
+    """docs/model.md's nonlinear plant solved for the accelerations (erratum 1: cos on the force)."""
     x_dot, theta, theta_dot = w[1], w[2], w[3]
     J = I + m * l * l
     S = M + m

@@ -28,7 +28,7 @@ pub struct PaperFigure {
     pub set: &'static [(&'static str, f64)],
 }
 
-/// Figures 4–8 with the captions' values (MODEL.md notes which values each printed figure
+/// Figures 4–8 with the captions' values (docs/model.md notes which values each printed figure
 /// really matches).
 pub fn paper_figures() -> Vec<PaperFigure> {
     const REST: [(&str, f64); 3] = [("x", 0.0), ("x_dot", 0.0), ("theta_dot", 0.0)];

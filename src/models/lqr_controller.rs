@@ -1,7 +1,7 @@
 //! `LqrController`: the LQR state feedback alone, for co-simulation with any plant.
 //!
 //! `F = -K(t) (w - w_ref)` is computed from the inputs when it is read: after `fmi2DoStep(t, H)`
-//! that is the value at t + H for the inputs held over the step (MODEL.md, co-simulation semantics).
+//! that is the value at t + H for the inputs held over the step (docs/model.md, co-simulation semantics).
 
 use super::{vr, Values, INFO};
 use crate::fmi2::{Clock, Model, ModelInfo, StepOutcome};

@@ -327,13 +327,20 @@ mod tests {
     #[test]
     fn the_model_files_are_formatted() {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-        let files: Vec<std::path::PathBuf> = MODEL_IDENTIFIERS
+        let mut files: Vec<std::path::PathBuf> = MODEL_IDENTIFIERS
             .iter()
             .map(|m| {
                 root.join("src/models")
                     .join(format!("{}.rs", snake_case_of(m)))
             })
             .collect();
+        // The test models' hooks too.
+        let test_models = std::fs::read_dir(root.join("tests/models")).expect("tests/models/");
+        files.extend(
+            test_models
+                .map(|e| e.expect("entry").path())
+                .filter(|p| p.extension().is_some_and(|e| e == "rs")),
+        );
         let run = std::process::Command::new("rustfmt")
             .args(["--check", "--edition", "2021"])
             .args(&files)

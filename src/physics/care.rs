@@ -8,7 +8,7 @@ use crate::physics::riccati::{
 use nalgebra::{Complex, Matrix4, RowVector4, Schur, SymmetricEigen};
 
 /// Newton converges only linearly (rate 1/2) when a closed-loop eigenvalue sits on the
-/// imaginary axis (an undetectable mode, MODEL.md example 3), so allow many steps.
+/// imaginary axis (an undetectable mode, docs/model.md example 3), so allow many steps.
 pub const MAX_NEWTON_ITERATIONS: usize = 200;
 /// A residual this small, reached by a quadratic step (a hundredfold decrease), is at the
 /// rounding level of the operator's evaluation: Newton stops there, since further steps only

@@ -1,4 +1,4 @@
-//! The nonlinear cart-pole of `MODEL.md`: equations of motion, energy, linearisation, parameters.
+//! The nonlinear cart-pole of `docs/model.md`: equations of motion, energy, linearisation, parameters.
 
 use crate::physics::rk2::VectorField;
 use nalgebra::{Matrix4, Vector4};
@@ -56,7 +56,7 @@ impl CartPole {
         self.pole_inertia + self.pole_mass * self.pole_length * self.pole_length
     }
 
-    /// Right-hand side of the nonlinear plant (MODEL.md, eq. 5 solved for the accelerations),
+    /// Right-hand side of the nonlinear plant (docs/model.md, eq. 5 solved for the accelerations),
     /// with the cart pushed by `force`. Writes into `dw`; never allocates.
     #[inline(always)]
     pub fn derivatives(&self, w: &State, force: f64, dw: &mut State) {
@@ -116,7 +116,7 @@ impl CartPole {
         (self.cart_mass + m) * w[1] + m * self.pole_length * w[2].cos() * w[3]
     }
 
-    /// Analytic Jacobians `(A, B)` of [`CartPole::derivatives`] at `w = 0, F = 0` (MODEL.md,
+    /// Analytic Jacobians `(A, B)` of [`CartPole::derivatives`] at `w = 0, F = 0` (docs/model.md,
     /// with both frictions; note the kinematic 1's are not divided by `p`, erratum 3).
     pub fn linearise(&self) -> (Matrix4<f64>, Vector4<f64>) {
         let m = self.pole_mass;
@@ -355,7 +355,7 @@ mod tests {
 
     #[test]
     fn accelerations_satisfy_the_lagrange_equations() {
-        // MODEL.md's first two lines, evaluated with the accelerations from `derivatives`,
+        // docs/model.md's first two lines, evaluated with the accelerations from `derivatives`,
         // at states far from upright; a missing cos(theta) on the force (erratum 1) fails here.
         let mut random = Random(0x1234_5678_9abc_def1);
         for plant in [CartPole::PAPER, FRICTION] {
@@ -601,7 +601,7 @@ mod tests {
         }
     }
 
-    /// The right-hand side and the energy exactly as MODEL.md writes them, without the underflow
+    /// The right-hand side and the energy exactly as docs/model.md writes them, without the underflow
     /// guard.
     fn plain_rhs_and_energy(plant: &CartPole, w: &State, force: f64) -> (State, f64) {
         let [_, x_dot, theta, theta_dot] = *w;

@@ -14,7 +14,7 @@ impl CartPole {
         let ml = m * l;
         let [_, x_dot, theta, theta_dot] = *w;
         let (sin, cos) = theta.sin_cos();
-        // The generalised forces of MODEL.md, their partials in (x_dot, theta, theta_dot, F).
+        // The generalised forces of docs/model.md, their partials in (x_dot, theta, theta_dot, F).
         let cart = force - b * x_dot + ml * theta_dot * theta_dot * sin;
         let pole = ml * g * sin - c * theta_dot;
         let d_cart = [

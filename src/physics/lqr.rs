@@ -21,7 +21,7 @@ pub struct LqrDesign {
     pub r: f64,
     /// Length of the finite horizon; 0 means infinite (constant gain).
     pub horizon: f64,
-    /// `P(T) = terminal_weight * Q` (MODEL.md erratum 5: 0 is the paper's text, 1 its code).
+    /// `P(T) = terminal_weight * Q` (docs/model.md erratum 5: 0 is the paper's text, 1 its code).
     pub terminal_weight: f64,
     /// Step of the backward Riccati sweep (sub-stepped where needed).
     pub h_riccati: f64,

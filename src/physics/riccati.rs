@@ -1,6 +1,6 @@
 //! Riccati equations of the LQR: the algebraic one (Kleinman–Newton, verified) for the
 //! infinite horizon, and the backward explicit-midpoint sweep of the differential one (paper
-//! eq. 26, sub-stepped against MODEL.md's "hazard") for a finite horizon.
+//! eq. 26, sub-stepped against docs/model.md's "hazard") for a finite horizon.
 //!
 //! This file holds what the solvers share: the problem, its residual and the error type. The
 //! algorithms live one to a file (`lyapunov.rs`, `care.rs`, `riccati_sweep.rs`) and are re-exported

@@ -1,5 +1,5 @@
 //! The backward explicit-midpoint sweep of the Riccati differential equation (paper eq. 26,
-//! sub-stepped against MODEL.md's "hazard") for a finite horizon, with the rate bounds of the
+//! sub-stepped against docs/model.md's "hazard") for a finite horizon, with the rate bounds of the
 //! Riccati flow that choose its sub-steps.
 
 use crate::physics::riccati::{is_finite, symmetrised, LqrProblem, RiccatiError};
@@ -76,7 +76,7 @@ pub struct SweepCount {
 /// The backward sweep without a table: calls `visit(i, P(t_i))` for `i = n, n-1, ..., 0`
 /// (`P(t_n)` is `p_terminal` as given) and returns the work done.
 ///
-/// Each grid step is MODEL.md's explicit midpoint, `P_mid = P - h/2 f(P)`,
+/// Each grid step is docs/model.md's explicit midpoint, `P_mid = P - h/2 f(P)`,
 /// `P_next = P - h f(P_mid)`, `f(P) = -(A'P + PA - PGP + Q)`, symmetrised. It is split into
 /// sub-steps whenever `h * rate > MAX_STEP_TIMES_RATE`, where `rate` bounds the eigenvalues of
 /// the flow's linearisation `X -> (A - GP)'X + X(A - GP)` (twice the spectral radius of

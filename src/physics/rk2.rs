@@ -133,7 +133,7 @@ mod tests {
 
     #[test]
     fn second_order_on_the_closed_loop_cart_pole() {
-        // Example 4: u = -K w with MODEL.md's gain, control evaluated at every stage, T = 2 s.
+        // Example 4: u = -K w with docs/model.md's gain, control evaluated at every stage, T = 2 s.
         let plant = CartPole::PAPER;
         let k = [-1.0, -1.933262, -20.68751, -3.949231];
         let closed_loop = |_t: f64, w: &State, dw: &mut State| {

@@ -1066,7 +1066,7 @@ pub fn instantiate_raw(
 }
 
 // ---------------------------------------------------------------------------------------------
-// Reference physics, written from MODEL.md (independent of src/physics).
+// Reference physics, written from docs/model.md (independent of src/physics).
 
 #[derive(Clone, Copy, Debug)]
 pub struct Plant {
@@ -1079,7 +1079,7 @@ pub struct Plant {
     pub b: f64,
 }
 
-/// The paper's values (MODEL.md table), frictionless.
+/// The paper's values (docs/model.md table), frictionless.
 pub const PAPER: Plant = Plant {
     M: 0.5,
     m: 0.2,
@@ -1090,12 +1090,12 @@ pub const PAPER: Plant = Plant {
     b: 0.0,
 };
 
-/// MODEL.md's reference gains (u = -K w).
+/// docs/model.md's reference gains (u = -K w).
 pub const K_EXAMPLE_4: [f64; 4] = [-1.0, -1.933262, -20.68751, -3.949231];
 pub const K_EXAMPLE_3: [f64; 4] = [0.0, -1.0, -17.86601, -3.403505];
 
 impl Plant {
-    /// MODEL.md "Nonlinear plant", the accelerations solved.
+    /// docs/model.md "Nonlinear plant", the accelerations solved.
     pub fn rhs(&self, w: &[f64; 4], force: f64) -> [f64; 4] {
         let [_, xd, th, thd] = *w;
         let (m, l) = (self.m, self.l);
@@ -1112,7 +1112,7 @@ impl Plant {
         ]
     }
 
-    /// MODEL.md total mechanical energy.
+    /// docs/model.md total mechanical energy.
     pub fn energy(&self, w: &[f64; 4]) -> f64 {
         let [_, xd, th, thd] = *w;
         let (m, l) = (self.m, self.l);
@@ -1124,12 +1124,12 @@ impl Plant {
             + m * self.g * l * th.cos()
     }
 
-    /// MODEL.md horizontal momentum `S x_d + m l cos(th) th_d`.
+    /// docs/model.md horizontal momentum `S x_d + m l cos(th) th_d`.
     pub fn momentum(&self, w: &[f64; 4]) -> f64 {
         (self.M + self.m) * w[1] + self.m * self.l * w[2].cos() * w[3]
     }
 
-    /// MODEL.md linearisation `B = [0, J/p, 0, -m l/p]`.
+    /// docs/model.md linearisation `B = [0, J/p, 0, -m l/p]`.
     pub fn b_vector(&self) -> [f64; 4] {
         let (m, l) = (self.m, self.l);
         let j = self.I + m * l * l;
@@ -1137,7 +1137,7 @@ impl Plant {
         [0.0, j / p, 0.0, -m * l / p]
     }
 
-    /// MODEL.md linearisation A.
+    /// docs/model.md linearisation A.
     pub fn a_matrix(&self) -> [[f64; 4]; 4] {
         let (m, l) = (self.m, self.l);
         let j = self.I + m * l * l;
@@ -1161,7 +1161,7 @@ impl Plant {
         ]
     }
 
-    /// One explicit-midpoint RK2 step (MODEL.md "Simulation") with the force a function of the
+    /// One explicit-midpoint RK2 step (docs/model.md "Simulation") with the force a function of the
     /// stage state (a constant force, or a control law evaluated at every stage).
     pub fn rk2_step(&self, w: &[f64; 4], h: f64, force: &dyn Fn(&[f64; 4]) -> f64) -> [f64; 4] {
         let k1 = self.rhs(w, force(w));
@@ -1214,7 +1214,7 @@ pub fn names_word(text: &str, word: &str) -> bool {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Reference finite-horizon LQR, written from MODEL.md "LQR" (backward explicit-midpoint RK2 of the
+// Reference finite-horizon LQR, written from docs/model.md "LQR" (backward explicit-midpoint RK2 of the
 // Riccati differential equation), with plain 4x4 arrays.
 
 pub type Mat4 = [[f64; 4]; 4];

@@ -48,7 +48,8 @@ impl Model for BouncingBall {
         if r == vr::der_h || r == vr::der_v {
             (v.der_h, v.der_v) = if moving { (v.v, -v.g) } else { (0.0, 0.0) };
         }
-        v.get(r).ok_or_else(|| format!("unknown value reference {r}"))
+        v.get(r)
+            .ok_or_else(|| format!("unknown value reference {r}"))
     }
 
     fn set_real(&mut self, r: u32, value: f64) {
@@ -103,7 +104,11 @@ impl Model for BouncingBall {
     }
 
     fn event_indicators(&mut self, _clock: &Clock, out: &mut [f64]) -> Result<(), String> {
-        out[0] = if self.values.resting { 1.0 } else { self.values.h };
+        out[0] = if self.values.resting {
+            1.0
+        } else {
+            self.values.h
+        };
         Ok(())
     }
 

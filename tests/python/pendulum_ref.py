@@ -1,6 +1,6 @@
 """Independent reference computations for the Python test suite.
 
-Everything here is written from ../shared/MODEL.md (equations, linearisation, LQR, RK2) and uses
+Everything here is written from docs/model.md (equations, linearisation, LQR, RK2) and uses
 scipy / python-control as the numerical engines. Nothing in this file comes from running our own
 FMUs: the tests compare the FMUs against these functions.
 """
@@ -12,7 +12,7 @@ import numpy as np
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
-# The paper's parameters (MODEL.md, "State, conventions, parameters").
+# The paper's parameters (docs/model.md, "State, conventions, parameters").
 PAPER = dict(M=0.5, m=0.2, l=0.3, I=0.006, g=10.0, c=0.0, b=0.0)
 
 STATE = ("x", "x_dot", "theta", "theta_dot")
@@ -30,7 +30,7 @@ def plant_params(**overrides):
 
 
 def rhs(w, F, p):
-    """Nonlinear plant, MODEL.md eq. 5 solved for the accelerations."""
+    """Nonlinear plant, docs/model.md eq. 5 solved for the accelerations."""
     M, m, l, I, g, c, b = (p[k] for k in ("M", "m", "l", "I", "g", "c", "b"))
     _, xd, th, thd = w
     J = I + m * l * l
@@ -59,7 +59,7 @@ def horizontal_momentum(x_dot, theta, theta_dot, p):
 
 
 def linearization(p):
-    """A, B of MODEL.md eq. 21-25 (upright equilibrium)."""
+    """A, B of docs/model.md eq. 21-25 (upright equilibrium)."""
     M, m, l, I, g, c, b = (p[k] for k in ("M", "m", "l", "I", "g", "c", "b"))
     J = I + m * l * l
     S = M + m
@@ -138,7 +138,7 @@ def closed_loop_reference(w0, p, K=None, t_span=(0.0, 10.0), x_ref=0.0, F_dist=0
 
 def rk2_open_loop(w0, F, p, H, h):
     """One communication step H of the plant as the contract defines it: n = ceil(H/h) equal explicit
-    midpoint substeps (MODEL.md eq. 20) with the input F held. Used to check exact substep counts."""
+    midpoint substeps (docs/model.md eq. 20) with the input F held. Used to check exact substep counts."""
     n = max(1, math.ceil(H / h - 1e-9))
     dt = H / n
     w = np.asarray(w0, dtype=float)

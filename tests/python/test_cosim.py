@@ -1,6 +1,6 @@
 """InvertedPendulum + LqrController co-simulated step by step with fmpy's FMU2Slave (Gauss-Seidel:
 the controller is stepped first with the plant's state at t_i, then the plant with the controller's
-F held over [t_i, t_i + H]; MODEL.md, co-simulation semantics), compared with InvertedPendulumLqr."""
+F held over [t_i, t_i + H]; docs/model.md, co-simulation semantics), compared with InvertedPendulumLqr."""
 
 import numpy as np
 import pytest

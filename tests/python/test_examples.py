@@ -1,8 +1,8 @@
-"""MODEL.md's example table, simulated with fmpy.simulate_fmu and checked as behaviour.
+"""docs/model.md's example table, simulated with fmpy.simulate_fmu and checked as behaviour.
 
-Reference numbers come from MODEL.md (energy drift of RK2, gains) or from scipy integrating the
+Reference numbers come from docs/model.md (energy drift of RK2, gains) or from scipy integrating the
 equations written in pendulum_ref.py; physical properties (energy, momentum) are computed here from
-the FMU's outputs with MODEL.md's formulas.
+the FMU's outputs with docs/model.md's formulas.
 """
 
 import math
@@ -104,7 +104,7 @@ def test_example1_energy_output_is_mechanical_energy(example1):
 def test_example1_energy_drift_bounded_at_h_1e_3(example1):
     E = example1["E"]
     drift = np.max(np.abs(E - E[0]))
-    # MODEL.md: about 1e-5 at h = 1e-3 over 10 s.
+    # docs/model.md: about 1e-5 at h = 1e-3 over 10 s.
     assert drift < 1e-4 * MGL, drift
 
 
@@ -118,7 +118,7 @@ def test_example1_energy_drift_at_h_1e_2(plant_fmu):
     r = simulate(plant_fmu, start_values={"h": 0.01}, output=PLANT_OUT)
     check_time_grid(r)
     drift = np.max(np.abs(r["E"] - r["E"][0]))
-    # MODEL.md: about 1e-3 at h = 1e-2 (second order: 100 x the drift at h = 1e-3). The lower
+    # docs/model.md: about 1e-3 at h = 1e-2 (second order: 100 x the drift at h = 1e-3). The lower
     # bound also shows that h was taken into account.
     assert 2e-4 < drift < 5e-3, drift
 

@@ -1,5 +1,5 @@
 """Every script in examples/ runs as a user would run it (from the repository root, in a fresh
-Python process) and prints what it promises; the numbers are checked against MODEL.md or against
+Python process) and prints what it promises; the numbers are checked against docs/model.md or against
 properties that hold independently of the FMUs (LQR theory, statics)."""
 
 import math
@@ -47,7 +47,7 @@ def test_every_example_script_is_tested():
 
 def test_simulate_start_values_balances_example_3():
     out = run_example("simulate_start_values.py")
-    # MODEL.md, example 3 (Q = diag(0, 1, 1, 1), R = 1): K_theta = -17.86601.
+    # docs/model.md, example 3 (Q = diag(0, 1, 1, 1), R = 1): K_theta = -17.86601.
     assert value(out, "K_theta =") == pytest.approx(-17.86601, abs=2e-5)
     final = final_line(out)
     assert value(final, "t=") == pytest.approx(10.0)
@@ -84,7 +84,7 @@ def test_lqr_weight_sweep_reports_one_row_per_weight_pair():
     for row in rows:
         q_x, r, k_x = float(row[0]), float(row[1]), float(row[2])
         # The (1,1) entry of the algebraic Riccati equation: A's first column is zero, so
-        # 2 (P A)_11 = 0 and q_x = (P B)_1^2 / r, i.e. |K_x| = sqrt(q_x / r) (MODEL.md's sign: -).
+        # 2 (P A)_11 = 0 and q_x = (P B)_1^2 / r, i.e. |K_x| = sqrt(q_x / r) (docs/model.md's sign: -).
         assert k_x == pytest.approx(-math.sqrt(q_x / r), abs=1e-4), row
         line = " ".join(row)
         if "settles" in line:

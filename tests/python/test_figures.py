@@ -20,7 +20,7 @@ from fmu_helpers import REPO_ROOT, Instance, simulate
 MASTER = REPO_ROOT / "target" / "release" / "pendulum-fmu"
 SVG = "{http://www.w3.org/2000/svg}"
 FIGURES = {
-    # name: (fixture, start values) -- the captions of the paper (seed/inverted-pendulum-paper.md)
+    # name: (fixture, start values) -- the captions of the paper (X. Chen 2021; docs/model.md, "Paper examples")
     "figure4": ("plant_fmu", {"x": 0, "x_dot": 0, "theta": 0.1, "theta_dot": 0, "c": 0, "h": 0.001}),
     "figure5": ("plant_fmu", {"x": 0, "x_dot": 0, "theta": 0.1, "theta_dot": 0, "c": 0.1, "h": 0.001}),
     "figure6": ("closed_loop_fmu", {"x": 0, "x_dot": 0, "theta": 0.5, "theta_dot": 0, "q_x": 0, "r": 1}),

@@ -1,5 +1,5 @@
 """LQR gains of both controller-bearing FMUs against python-control / scipy computed here, from
-A and B built with MODEL.md's formulas (pendulum_ref.py)."""
+A and B built with docs/model.md's formulas (pendulum_ref.py)."""
 
 import numpy as np
 import pytest
@@ -18,7 +18,7 @@ from pendulum_ref import (
 
 P = plant_params()
 
-# MODEL.md's reference gains (u = -K w).
+# docs/model.md's reference gains (u = -K w).
 K_EXAMPLE4 = np.array([-1.0, -1.933262, -20.68751, -3.949231])
 K_EXAMPLE3 = np.array([0.0, -1.0, -17.86601, -3.403505])
 EIG_EXAMPLE3 = np.array([-8.436491, -3.796727, -1.419077, 0.0])
@@ -41,7 +41,7 @@ def reference_gain(values):
 
 
 def test_reference_gains_match_model_md():
-    """Self-check of the reference code against MODEL.md's numbers."""
+    """Self-check of the reference code against docs/model.md's numbers."""
     A, B = linearization(P)
     assert A[1, 2] == pytest.approx(-2.727273, abs=1e-6)
     assert A[3, 2] == pytest.approx(31.818182, abs=1e-6)
@@ -120,7 +120,7 @@ def test_finite_horizon_closed_loop_gain_history(closed_loop_fmu):
     K = np.column_stack([r[n] for n in GAINS])
     K_inf = lqr_gain(P)
     ref = FiniteHorizonGain(P, horizon=horizon, terminal_weight=0.0)
-    # K(0) = infinite-horizon gain (MODEL.md: to about 1e-9 for T = 10).
+    # K(0) = infinite-horizon gain (docs/model.md: to about 1e-9 for T = 10).
     assert np.linalg.norm(K[0] - K_inf) / np.linalg.norm(K_inf) < 1e-6, (K[0], K_inf)
     # The whole history follows the Riccati differential equation.
     K_ref = np.array([ref(ti) for ti in t])
@@ -187,7 +187,7 @@ def test_beyond_the_horizon_the_terminal_gain_is_held(closed_loop_fmu):
 
 
 def test_coarse_riccati_step_is_substepped_or_refused(closed_loop_fmu):
-    """MODEL.md's hazard: h_riccati = 0.05 with r = 1e-3 (fastest closed-loop rate ~155/s). A naive
+    """docs/model.md's hazard: h_riccati = 0.05 with r = 1e-3 (fastest closed-loop rate ~155/s). A naive
     backward RK2 sweep overflows; the FMU must sub-step (and give the right gain) or refuse clearly."""
     values = {"horizon": 5.0, "r": 1e-3, "h_riccati": 0.05}
     K_inf = lqr_gain(P, r=1e-3)

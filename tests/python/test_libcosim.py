@@ -22,7 +22,7 @@ from fmu_helpers import REPO_ROOT, Instance, simulate
 
 HELPER = REPO_ROOT / "tests" / "python" / "libcosim_run.py"
 EXAMPLE4 = {"x": -2.0, "x_dot": 2.0, "theta": 1.0, "theta_dot": 0.0}
-# MODEL.md, example 4 (Q = I, R = 1): K = [-1, -1.933262, -20.68751, -3.949231], F = -K w.
+# docs/model.md, example 4 (Q = I, R = 1): K = [-1, -1.933262, -20.68751, -3.949231], F = -K w.
 K4 = np.array([-1.0, -1.933262, -20.68751, -3.949231])
 H = 0.01
 

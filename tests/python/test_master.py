@@ -106,7 +106,7 @@ def test_master_system_matches_an_fmpy_gauss_seidel_loop(plant_fmu, controller_f
     header, ours = read_csv(out)
     assert header == names
     assert max_diff(ours, reference, names) <= TOL
-    # And it balances example 4 (MODEL.md).
+    # And it balances example 4 (docs/model.md).
     assert abs(ours["plant.theta"][-1]) < 1e-2 and abs(ours["plant.x"][-1]) < 5e-2
 
 

@@ -1,6 +1,6 @@
 """Model Exchange through fmpy: the importer integrates our equations with its own solver (CVode).
 
-The references are independent: scipy's DOP853 on MODEL.md's equations written in the test
+The references are independent: scipy's DOP853 on docs/model.md's equations written in the test
 (pendulum_ref.py), with the LQR gain from python-control."""
 
 import numpy as np

@@ -1,5 +1,5 @@
 """The closed-loop FMU against an independent integration of the same ODE (scipy DOP853, tight
-tolerances; MODEL.md's equations in pendulum_ref.py; the gain from python-control)."""
+tolerances; docs/model.md's equations in pendulum_ref.py; the gain from python-control)."""
 
 import math
 
@@ -26,7 +26,7 @@ def test_example4_trajectory_matches_scipy_at_h_1e_3(closed_loop_fmu):
 
 
 def test_rk2_global_order_is_two(closed_loop_fmu):
-    """h = 4e-3, 2e-3, 1e-3 on T = 2 s (closed loop, MODEL.md): the error falls by ~4 per halving."""
+    """h = 4e-3, 2e-3, 1e-3 on T = 2 s (closed loop, docs/model.md): the error falls by ~4 per halving."""
     T = 2.0
     ref = closed_loop_reference(W0, P, K=lqr_gain(P), t_span=(0.0, T))
     errors = []
