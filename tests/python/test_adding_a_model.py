@@ -1,0 +1,78 @@
+"""The README's "Adding a model", followed to the letter: its three files, added to a scratch copy
+of the repository and nothing else changed, build, export and run as an FMU through fmpy, in both
+interfaces, against the closed form exp(-k t)."""
+
+import math
+import re
+import shutil
+import subprocess
+
+import pytest
+from fmpy import simulate_fmu
+
+from fmu_helpers import REPO_ROOT
+
+
+def readme_files():
+    """{path: text} of the section's numbered steps: each names its file in backticks and gives it
+    as a fenced block."""
+    readme = (REPO_ROOT / "README.md").read_text()
+    section = readme[readme.index("## Adding a model"):]
+    section = section[: section.index("\nThen `cargo run")]
+    files = {}
+    for step in re.split(r"\n(?=\d\. )", section)[1:]:
+        path = re.search(r"`([\w/]+\.(?:xml|html|rs))`", step).group(1)
+        block = re.search(r"\n   ```\w+\n(.*?)\n   ```", step, re.S).group(1)
+        files[path] = "\n".join(line[3:] for line in block.split("\n")) + "\n"
+    return files
+
+
+def test_the_section_names_three_files():
+    assert sorted(readme_files()) == [
+        "modelDescription/Decay.html",
+        "modelDescription/Decay.xml",
+        "src/models/decay.rs",
+    ]
+
+
+@pytest.fixture(scope="module")
+def scratch(tmp_path_factory):
+    """A copy of the tracked tree plus the README's three files, built and exported; the compiled
+    dependencies are copied along so that only this crate is rebuilt."""
+    root = tmp_path_factory.mktemp("adding-a-model") / "repo"
+    tracked = subprocess.run(["git", "ls-files", "-z"], cwd=REPO_ROOT, capture_output=True,
+                             check=True).stdout.decode().split("\0")
+    for name in filter(None, tracked):
+        source = REPO_ROOT / name
+        if source.is_file():
+            (root / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source, root / name)
+    for path, text in readme_files().items():
+        assert not (root / path).exists(), f"{path} is new, not an edit"
+        (root / path).write_text(text)
+    release = REPO_ROOT / "target" / "release"
+    if release.is_dir():
+        shutil.copytree(release, root / "target" / "release", symlinks=True,
+                        ignore=shutil.ignore_patterns("fmu", "tmp"))
+    fmt = subprocess.run(["rustfmt", "--check", "--edition", "2021", "src/models/decay.rs"],
+                         cwd=root, capture_output=True, text=True)
+    assert fmt.returncode == 0, "the README's Rust is not rustfmt-clean:\n" + fmt.stdout
+    run = subprocess.run(["cargo", "run", "--release", "--quiet", "--", "export", "--out", "fmu"],
+                         cwd=root, capture_output=True, text=True, timeout=1800)
+    assert run.returncode == 0, run.stderr[-4000:]
+    return root
+
+
+def test_the_new_model_is_exported_beside_the_others(scratch):
+    exported = sorted(p.stem for p in (scratch / "fmu").glob("*.fmu"))
+    assert exported == sorted(["Decay", *(p.stem for p in (REPO_ROOT / "modelDescription").glob("*.xml"))])
+
+
+@pytest.mark.parametrize("fmi_type", ["CoSimulation", "ModelExchange"])
+def test_the_new_model_runs_through_fmpy(scratch, fmi_type):
+    result = simulate_fmu(str(scratch / "fmu" / "Decay.fmu"), fmi_type=fmi_type, stop_time=2.0,
+                          output_interval=0.01, start_values={"k": 0.8, "x": 2.0})
+    worst = max(abs(x - 2.0 * math.exp(-0.8 * t)) for t, x in zip(result["time"], result["x"]))
+    # RK2 (h = 1 ms) in Co-Simulation, fmpy's CVode in Model Exchange: both far below 1e-4.
+    assert worst < 1e-4, f"{fmi_type}: max |x - 2 exp(-0.8 t)| = {worst}"
+    assert result["time"][-1] == pytest.approx(2.0)
