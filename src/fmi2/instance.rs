@@ -119,6 +119,23 @@ pub fn time_tolerance(scale: f64) -> f64 {
 
 const MAGIC: u64 = 0x7065_6e64_756c_756d; // "pendulum"
 
+/// A call refused: the FMI function and why. It stays a value until the instance answers it
+/// ([`Instance::refuse`]): logged as `function: message`, the Error state, `fmi2Error`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Refusal {
+    pub function: String,
+    pub message: String,
+}
+
+impl Refusal {
+    pub fn new(function: &str, message: impl Into<String>) -> Self {
+        Refusal {
+            function: function.to_string(),
+            message: message.into(),
+        }
+    }
+}
+
 /// Never report a non-finite value as OK: values set within range can still overflow what is
 /// computed from them (the energy of a state of 1e200).
 fn not_finite(name: &str, value: f64) -> String {
@@ -206,110 +223,128 @@ impl Instance {
         fmi2Error
     }
 
+    /// Answers a refusal: [`Instance::fail`] with its function and message.
+    pub fn refuse(&mut self, refusal: Refusal) -> fmi2Status {
+        self.fail(&refusal.function, &refusal.message)
+    }
+
+    /// Runs `body`, whose every check may refuse the call with `?`; a refusal is logged and
+    /// answered by [`Instance::refuse`], anything else is the body's status.
+    fn answering(
+        &mut self,
+        body: impl FnOnce(&mut Self) -> Result<fmi2Status, Refusal>,
+    ) -> fmi2Status {
+        match body(self) {
+            Ok(status) => status,
+            Err(refusal) => self.refuse(refusal),
+        }
+    }
+
     /// Checks that `function` may be called in the current state.
-    pub fn check_state(&mut self, function: &str, allowed: u8) -> Result<(), fmi2Status> {
+    pub fn check_state(&self, function: &str, allowed: u8) -> Result<(), Refusal> {
         if allowed & self.state.bit() != 0 {
             Ok(())
         } else {
-            Err(self.fail(
+            Err(Refusal::new(
                 function,
-                &format!("not allowed in state {}", self.state.name()),
+                format!("not allowed in state {}", self.state.name()),
             ))
         }
     }
 
     pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> fmi2Status {
-        if let Err(e) = self.check_state("fmi2SetDebugLogging", allowed::ANY) {
-            return e;
-        }
-        match self.logger.set_debug_logging(on, categories) {
-            Ok(()) => fmi2OK,
-            Err(message) => self.fail("fmi2SetDebugLogging", &message),
-        }
+        self.answering(|i| {
+            i.check_state("fmi2SetDebugLogging", allowed::ANY)?;
+            match i.logger.set_debug_logging(on, categories) {
+                Ok(()) => Ok(fmi2OK),
+                Err(message) => Err(Refusal::new("fmi2SetDebugLogging", message)),
+            }
+        })
     }
 
     pub fn setup_experiment(&mut self, start_time: f64, stop_time: Option<f64>) -> fmi2Status {
-        const F: &str = "fmi2SetupExperiment";
-        if let Err(e) = self.check_state(F, allowed::SETUP_EXPERIMENT) {
-            return e;
-        }
-        if !start_time.is_finite() {
-            return self.fail(F, &format!("startTime = {start_time} must be finite"));
-        }
-        if let Some(stop) = stop_time {
-            if !stop.is_finite() || stop < start_time {
-                return self.fail(
+        self.answering(|i| {
+            const F: &str = "fmi2SetupExperiment";
+            i.check_state(F, allowed::SETUP_EXPERIMENT)?;
+            if !start_time.is_finite() {
+                return Err(Refusal::new(
                     F,
-                    &format!("stopTime = {stop} must be finite and >= startTime = {start_time}"),
-                );
+                    format!("startTime = {start_time} must be finite"),
+                ));
             }
-        }
-        self.start_time = start_time;
-        self.stop_time = stop_time;
-        self.time = start_time;
-        fmi2OK
+            if let Some(stop) = stop_time {
+                if !stop.is_finite() || stop < start_time {
+                    return Err(Refusal::new(
+                        F,
+                        format!("stopTime = {stop} must be finite and >= startTime = {start_time}"),
+                    ));
+                }
+            }
+            i.start_time = start_time;
+            i.stop_time = stop_time;
+            i.time = start_time;
+            Ok(fmi2OK)
+        })
     }
 
     pub fn enter_initialization_mode(&mut self) -> fmi2Status {
-        if let Err(e) =
-            self.check_state("fmi2EnterInitializationMode", allowed::ENTER_INITIALIZATION)
-        {
-            return e;
-        }
-        self.state = State::InitializationMode;
-        fmi2OK
+        self.answering(|i| {
+            i.check_state("fmi2EnterInitializationMode", allowed::ENTER_INITIALIZATION)?;
+            i.state = State::InitializationMode;
+            Ok(fmi2OK)
+        })
     }
 
     pub fn exit_initialization_mode(&mut self) -> fmi2Status {
-        const F: &str = "fmi2ExitInitializationMode";
-        if let Err(e) = self.check_state(F, allowed::EXIT_INITIALIZATION) {
-            return e;
-        }
-        let clock = Clock {
-            start: self.start_time,
-            now: self.start_time,
-        };
-        match self.model.exit_initialization(&clock) {
-            Ok(()) => {
-                self.time = self.start_time;
-                self.state = match self.interface {
-                    Interface::CoSimulation => State::StepComplete,
-                    Interface::ModelExchange => State::EventMode,
-                };
-                fmi2OK
+        self.answering(|i| {
+            const F: &str = "fmi2ExitInitializationMode";
+            i.check_state(F, allowed::EXIT_INITIALIZATION)?;
+            let clock = Clock {
+                start: i.start_time,
+                now: i.start_time,
+            };
+            match i.model.exit_initialization(&clock) {
+                Ok(()) => {
+                    i.time = i.start_time;
+                    i.state = match i.interface {
+                        Interface::CoSimulation => State::StepComplete,
+                        Interface::ModelExchange => State::EventMode,
+                    };
+                    Ok(fmi2OK)
+                }
+                Err(message) => Err(Refusal::new(F, message)),
             }
-            Err(message) => self.fail(F, &message),
-        }
+        })
     }
 
     pub fn terminate(&mut self) -> fmi2Status {
-        if let Err(e) = self.check_state("fmi2Terminate", allowed::TERMINATE) {
-            return e;
-        }
-        self.state = State::Terminated;
-        fmi2OK
+        self.answering(|i| {
+            i.check_state("fmi2Terminate", allowed::TERMINATE)?;
+            i.state = State::Terminated;
+            Ok(fmi2OK)
+        })
     }
 
     /// Back to the state right after fmi2Instantiate, with every start value.
     pub fn reset(&mut self) -> fmi2Status {
-        if let Err(e) = self.check_state("fmi2Reset", allowed::ANY) {
-            return e;
-        }
-        self.model = (self.create)();
-        self.state = State::Instantiated;
-        self.start_time = 0.0;
-        self.stop_time = None;
-        self.time = 0.0;
-        self.terminated = false;
-        fmi2OK
+        self.answering(|i| {
+            i.check_state("fmi2Reset", allowed::ANY)?;
+            i.model = (i.create)();
+            i.state = State::Instantiated;
+            i.start_time = 0.0;
+            i.stop_time = None;
+            i.time = 0.0;
+            i.terminated = false;
+            Ok(fmi2OK)
+        })
     }
 
-    fn variable(&mut self, function: &str, vr: u32) -> Result<&'static VariableInfo, fmi2Status> {
+    fn variable(&mut self, function: &str, vr: u32) -> Result<&'static VariableInfo, Refusal> {
         match self.info.variable(vr) {
             Some(v) => Ok(v),
-            None => Err(self.fail(
+            None => Err(Refusal::new(
                 function,
-                &format!(
+                format!(
                     "unknown value reference {vr} (model {} has {}references 0..{})",
                     self.info.model_identifier,
                     if self.info.has_kind(VariableKind::Integer)
@@ -326,27 +361,26 @@ impl Instance {
     }
 
     pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> fmi2Status {
-        const F: &str = "fmi2GetReal";
-        if let Err(e) = self.check_state(F, allowed::GET) {
-            return e;
-        }
-        for (vr, value) in vrs.iter().zip(values.iter_mut()) {
-            let variable = match self.variable_of(F, *vr, VariableKind::Real) {
-                Ok(v) => v,
-                Err(e) => return e,
-            };
-            if variable.causality == Causality::Independent {
-                // The independent variable is the instance's time, kept here for both interfaces.
-                *value = self.time;
-                continue;
+        self.answering(|i| {
+            const F: &str = "fmi2GetReal";
+            i.check_state(F, allowed::GET)?;
+            for (vr, value) in vrs.iter().zip(values.iter_mut()) {
+                let variable = i.variable_of(F, *vr, VariableKind::Real)?;
+                if variable.causality == Causality::Independent {
+                    // The independent variable is the instance's time, kept here for both interfaces.
+                    *value = i.time;
+                    continue;
+                }
+                match i.model.get_real(*vr, &i.clock()) {
+                    Ok(v) if v.is_finite() => *value = v,
+                    Ok(v) => return Err(Refusal::new(F, not_finite(variable.name, v))),
+                    Err(message) => {
+                        return Err(Refusal::new(F, format!("{}: {message}", variable.name)))
+                    }
+                }
             }
-            match self.model.get_real(*vr, &self.clock()) {
-                Ok(v) if v.is_finite() => *value = v,
-                Ok(v) => return self.fail(F, &not_finite(variable.name, v)),
-                Err(message) => return self.fail(F, &format!("{}: {message}", variable.name)),
-            }
-        }
-        fmi2OK
+            Ok(fmi2OK)
+        })
     }
 
     /// Whether a variable may be set in the current state (FMI 2.0.4, 4.2.4 and 2.2.7).
@@ -379,14 +413,14 @@ impl Instance {
         function: &str,
         vr: u32,
         kind: VariableKind,
-    ) -> Result<&'static VariableInfo, fmi2Status> {
+    ) -> Result<&'static VariableInfo, Refusal> {
         let variable = self.variable(function, vr)?;
         if variable.kind == kind {
             return Ok(variable);
         }
-        Err(self.fail(
+        Err(Refusal::new(
             function,
-            &format!(
+            format!(
                 "{} is a {} variable: use fmi2Get{}/fmi2Set{}",
                 variable.name,
                 variable.kind.name(),
@@ -402,14 +436,14 @@ impl Instance {
         function: &str,
         vr: u32,
         kind: VariableKind,
-    ) -> Result<&'static VariableInfo, fmi2Status> {
+    ) -> Result<&'static VariableInfo, Refusal> {
         let variable = self.variable_of(function, vr, kind)?;
         if variable.causality == Causality::Independent {
             let why = format!(
                 "{} is the independent variable (causality independent): it cannot be set with {function}; its value is the instance's time, given by fmi2SetupExperiment's startTime, fmi2SetTime (Model Exchange) and fmi2DoStep (Co-Simulation)",
                 variable.name
             );
-            return Err(self.fail(function, &why));
+            return Err(Refusal::new(function, why));
         }
         if !self.settable(variable) {
             let why = format!(
@@ -419,36 +453,33 @@ impl Instance {
                 variable.variability,
                 self.state.name()
             );
-            return Err(self.fail(function, &why));
+            return Err(Refusal::new(function, why));
         }
         Ok(variable)
     }
 
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> fmi2Status {
-        const F: &str = "fmi2SetReal";
-        if let Err(e) = self.check_state(F, allowed::SET) {
-            return e;
-        }
-        // Check everything first, so that a refused call changes nothing.
-        for (vr, value) in vrs.iter().zip(values) {
-            let variable = match self.check_settable(F, *vr, VariableKind::Real) {
-                Ok(v) => v,
-                Err(e) => return e,
-            };
-            if !value.is_finite() {
-                return self.fail(
-                    F,
-                    &format!(
-                        "{} = {value} refused: every value must be finite",
-                        variable.name
-                    ),
-                );
+        self.answering(|i| {
+            const F: &str = "fmi2SetReal";
+            i.check_state(F, allowed::SET)?;
+            // Check everything first, so that a refused call changes nothing.
+            for (vr, value) in vrs.iter().zip(values) {
+                let variable = i.check_settable(F, *vr, VariableKind::Real)?;
+                if !value.is_finite() {
+                    return Err(Refusal::new(
+                        F,
+                        format!(
+                            "{} = {value} refused: every value must be finite",
+                            variable.name
+                        ),
+                    ));
+                }
             }
-        }
-        for (vr, value) in vrs.iter().zip(values) {
-            self.model.set_real(*vr, *value);
-        }
-        fmi2OK
+            for (vr, value) in vrs.iter().zip(values) {
+                i.model.set_real(*vr, *value);
+            }
+            Ok(fmi2OK)
+        })
     }
 
     /// The checks of an Integer or Boolean access: state, then (for a model without such
@@ -459,12 +490,9 @@ impl Instance {
         allowed: u8,
         kind: VariableKind,
         vrs: &[u32],
-    ) -> Result<(), fmi2Status> {
+    ) -> Result<(), Refusal> {
         if !self.info.has_kind(kind) {
-            return match self.access_non_real(function, allowed, vrs) {
-                fmi2OK => Ok(()),
-                refused => Err(refused),
-            };
+            return self.check_no_such_variables(function, allowed, vrs);
         }
         self.check_state(function, allowed)
     }
@@ -478,27 +506,27 @@ impl Instance {
         vrs: &[u32],
         values: &mut [i32],
     ) -> fmi2Status {
-        if let Err(e) = self.check_typed_access(function, allowed::GET, kind, vrs) {
-            return e;
-        }
-        let clock = self.clock();
-        for (vr, value) in vrs.iter().zip(values.iter_mut()) {
-            let variable = match self.variable_of(function, *vr, kind) {
-                Ok(v) => v,
-                Err(e) => return e,
-            };
-            let got = match kind {
-                VariableKind::Boolean => self.model.get_boolean(*vr, &clock).map(i32::from),
-                _ => self.model.get_integer(*vr, &clock),
-            };
-            match got {
-                Ok(v) => *value = v,
-                Err(message) => {
-                    return self.fail(function, &format!("{}: {message}", variable.name))
+        self.answering(|i| {
+            i.check_typed_access(function, allowed::GET, kind, vrs)?;
+            let clock = i.clock();
+            for (vr, value) in vrs.iter().zip(values.iter_mut()) {
+                let variable = i.variable_of(function, *vr, kind)?;
+                let got = match kind {
+                    VariableKind::Boolean => i.model.get_boolean(*vr, &clock).map(i32::from),
+                    _ => i.model.get_integer(*vr, &clock),
+                };
+                match got {
+                    Ok(v) => *value = v,
+                    Err(message) => {
+                        return Err(Refusal::new(
+                            function,
+                            format!("{}: {message}", variable.name),
+                        ))
+                    }
                 }
             }
-        }
-        fmi2OK
+            Ok(fmi2OK)
+        })
     }
 
     /// `fmi2SetInteger` and `fmi2SetBoolean` (any non-zero is true, as in C): all checked first,
@@ -510,121 +538,120 @@ impl Instance {
         vrs: &[u32],
         values: &[i32],
     ) -> fmi2Status {
-        if let Err(e) = self.check_typed_access(function, allowed::SET, kind, vrs) {
-            return e;
-        }
-        for vr in vrs {
-            if let Err(e) = self.check_settable(function, *vr, kind) {
-                return e;
+        self.answering(|i| {
+            i.check_typed_access(function, allowed::SET, kind, vrs)?;
+            for vr in vrs {
+                i.check_settable(function, *vr, kind)?;
             }
-        }
-        for (vr, value) in vrs.iter().zip(values) {
-            match kind {
-                VariableKind::Boolean => self.model.set_boolean(*vr, *value != 0),
-                _ => self.model.set_integer(*vr, *value),
+            for (vr, value) in vrs.iter().zip(values) {
+                match kind {
+                    VariableKind::Boolean => i.model.set_boolean(*vr, *value != 0),
+                    _ => i.model.set_integer(*vr, *value),
+                }
             }
+            Ok(fmi2OK)
+        })
+    }
+
+    /// The checks of an access to variables of a type the model has none of: any reference is
+    /// unknown (and zero references are fine).
+    fn check_no_such_variables(
+        &self,
+        function: &str,
+        allowed: u8,
+        vrs: &[u32],
+    ) -> Result<(), Refusal> {
+        self.check_state(function, allowed)?;
+        match vrs.first() {
+            None => Ok(()),
+            Some(vr) => Err(Refusal::new(
+                function,
+                format!("unknown value reference {vr}: this model has only Real variables"),
+            )),
         }
-        fmi2OK
     }
 
     /// String access, and Integer or Boolean access to a model without such variables: any
     /// reference is unknown (and zero references are fine).
     pub fn access_non_real(&mut self, function: &str, allowed: u8, vrs: &[u32]) -> fmi2Status {
-        if let Err(e) = self.check_state(function, allowed) {
-            return e;
-        }
-        match vrs.first() {
-            None => fmi2OK,
-            Some(vr) => self.fail(
-                function,
-                &format!("unknown value reference {vr}: this model has only Real variables"),
-            ),
-        }
+        self.answering(|i| {
+            i.check_no_such_variables(function, allowed, vrs)?;
+            Ok(fmi2OK)
+        })
     }
 
     pub fn do_step(&mut self, current_communication_point: f64, step: f64) -> fmi2Status {
-        const F: &str = "fmi2DoStep";
-        if let Err(e) = self.check_interface(F, Interface::CoSimulation) {
-            return e;
-        }
-        if let Err(e) = self.check_state(F, allowed::DO_STEP) {
-            return e;
-        }
-        let t = current_communication_point;
-        if !t.is_finite() || (t - self.time).abs() > time_tolerance(self.time) {
-            return self.fail(
-                F,
-                &format!(
-                    "currentCommunicationPoint = {t} differs from the instance's time {}",
-                    self.time
-                ),
-            );
-        }
-        if !(step.is_finite() && step > 0.0) {
-            return self.fail(
-                F,
-                &format!("communicationStepSize = {step} must be > 0 and finite"),
-            );
-        }
-        if let Some(stop) = self.stop_time {
-            if t + step > stop + time_tolerance(stop) {
-                return self.fail(
-                    F,
-                    &format!("a step to t = {} goes past the stop time {stop}", t + step),
-                );
+        self.answering(|i| {
+            const F: &str = "fmi2DoStep";
+            i.check_interface(F, Interface::CoSimulation)?;
+            i.check_state(F, allowed::DO_STEP)?;
+            let t = current_communication_point;
+            if !t.is_finite() || (t - i.time).abs() > time_tolerance(i.time) {
+                return Err(Refusal::new(F, format!(
+                        "currentCommunicationPoint = {t} differs from the instance's time {}",
+                        i.time
+                    ),
+                ));
             }
-        }
-        let clock = Clock {
-            start: self.start_time,
-            now: t,
-        };
-        match self.model.do_step(&clock, step) {
-            Ok(StepOutcome::Completed) => {
-                self.time = t + step;
-                fmi2OK
+            if !(step.is_finite() && step > 0.0) {
+                return Err(Refusal::new(F, format!("communicationStepSize = {step} must be > 0 and finite"),
+                ));
             }
-            Ok(StepOutcome::CompletedWithWarning(message)) => {
-                self.time = t + step;
-                self.logger.log(fmi2Warning, &format!("{F}: {message}"));
-                fmi2Warning
+            if let Some(stop) = i.stop_time {
+                if t + step > stop + time_tolerance(stop) {
+                    return Err(Refusal::new(F, format!("a step to t = {} goes past the stop time {stop}", t + step),
+                    ));
+                }
             }
-            Ok(StepOutcome::Diverged {
-                last_successful_time,
-                reason,
-            }) => {
-                self.time = last_successful_time;
-                self.terminated = true;
-                self.state = State::StepFailed;
-                self.logger.log(
-                    fmi2Discard,
-                    &format!("{F}: {reason}; the outputs hold the last finite state, at t = {last_successful_time}; the simulation cannot continue"),
-                );
-                fmi2Discard
+            let clock = Clock {
+                start: i.start_time,
+                now: t,
+            };
+            match i.model.do_step(&clock, step) {
+                Ok(StepOutcome::Completed) => {
+                    i.time = t + step;
+                    Ok(fmi2OK)
+                }
+                Ok(StepOutcome::CompletedWithWarning(message)) => {
+                    i.time = t + step;
+                    i.logger.log(fmi2Warning, &format!("{F}: {message}"));
+                    Ok(fmi2Warning)
+                }
+                Ok(StepOutcome::Diverged {
+                    last_successful_time,
+                    reason,
+                }) => {
+                    i.time = last_successful_time;
+                    i.terminated = true;
+                    i.state = State::StepFailed;
+                    i.logger.log(
+                        fmi2Discard,
+                        &format!("{F}: {reason}; the outputs hold the last finite state, at t = {last_successful_time}; the simulation cannot continue"),
+                    );
+                    Ok(fmi2Discard)
+                }
+                Err(message) => Err(Refusal::new(F, message)),
             }
-            Err(message) => self.fail(F, &message),
-        }
+        })
     }
 
     /// A capability this FMU does not declare.
     pub fn unsupported(&mut self, function: &str, allowed: u8, why: &str) -> fmi2Status {
-        if let Err(e) = self.check_state(function, allowed) {
-            return e;
-        }
-        self.fail(function, why)
+        self.answering(|i| {
+            i.check_state(function, allowed)?;
+            Err(Refusal::new(function, why))
+        })
     }
 
     /// `fmi2Get*Status`: answers what this FMU knows, and fmi2Discard for a kind it cannot give.
     pub fn status_check(&mut self, function: &str) -> Result<(), fmi2Status> {
-        self.check_interface(function, Interface::CoSimulation)?;
-        self.check_state(function, allowed::STATUS)
+        self.check_interface(function, Interface::CoSimulation)
+            .and_then(|()| self.check_state(function, allowed::STATUS))
+            .map_err(|refusal| self.refuse(refusal))
     }
 
     /// Checks that `function` belongs to the interface this instance was instantiated for.
-    pub fn check_interface(
-        &mut self,
-        function: &str,
-        interface: Interface,
-    ) -> Result<(), fmi2Status> {
+    pub fn check_interface(&mut self, function: &str, interface: Interface) -> Result<(), Refusal> {
         if self.interface == interface {
             return Ok(());
         }
@@ -632,81 +659,86 @@ impl Instance {
             Interface::CoSimulation => ("Co-Simulation", "Model Exchange"),
             Interface::ModelExchange => ("Model Exchange", "Co-Simulation"),
         };
-        Err(self.fail(
+        Err(Refusal::new(
             function,
-            &format!("a {wanted} function, but this instance was instantiated for {have}"),
+            format!("a {wanted} function, but this instance was instantiated for {have}"),
         ))
     }
 
     /// The common checks of the Model Exchange functions: interface, then state.
-    fn check_model_exchange(&mut self, function: &str, allowed: u8) -> Result<(), fmi2Status> {
+    fn check_model_exchange(&mut self, function: &str, allowed: u8) -> Result<(), Refusal> {
         self.check_interface(function, Interface::ModelExchange)?;
         self.check_state(function, allowed)
     }
 
     /// `fmi2EnterEventMode`.
     pub fn enter_event_mode(&mut self) -> fmi2Status {
-        if let Err(e) = self.check_model_exchange("fmi2EnterEventMode", allowed::ENTER_EVENT_MODE) {
-            return e;
-        }
-        self.state = State::EventMode;
-        fmi2OK
+        self.answering(|i| {
+            i.check_model_exchange("fmi2EnterEventMode", allowed::ENTER_EVENT_MODE)?;
+            i.state = State::EventMode;
+            Ok(fmi2OK)
+        })
     }
 
     /// `fmi2NewDiscreteStates`: the model updates its discrete states (by default it has none, no
     /// state events and no time events).
     pub fn new_discrete_states(&mut self) -> Result<EventUpdate, fmi2Status> {
         const F: &str = "fmi2NewDiscreteStates";
-        self.check_model_exchange(F, allowed::NEW_DISCRETE_STATES)?;
         let clock = self.clock();
-        self.model
-            .update_discrete_states(&clock)
-            .map_err(|message| self.fail(F, &message))
+        self.check_model_exchange(F, allowed::NEW_DISCRETE_STATES)
+            .and_then(|()| {
+                self.model
+                    .update_discrete_states(&clock)
+                    .map_err(|message| Refusal::new(F, message))
+            })
+            .map_err(|refusal| self.refuse(refusal))
     }
 
     /// `fmi2EnterContinuousTimeMode`.
     pub fn enter_continuous_time_mode(&mut self) -> fmi2Status {
-        if let Err(e) = self.check_model_exchange(
-            "fmi2EnterContinuousTimeMode",
-            allowed::ENTER_CONTINUOUS_TIME_MODE,
-        ) {
-            return e;
-        }
-        self.state = State::ContinuousTimeMode;
-        fmi2OK
+        self.answering(|i| {
+            i.check_model_exchange(
+                "fmi2EnterContinuousTimeMode",
+                allowed::ENTER_CONTINUOUS_TIME_MODE,
+            )?;
+            i.state = State::ContinuousTimeMode;
+            Ok(fmi2OK)
+        })
     }
 
     /// `fmi2CompletedIntegratorStep`: no step events; `terminate` when the state the solver
     /// reached is not finite.
     pub fn completed_integrator_step(&mut self) -> Result<bool, fmi2Status> {
-        self.check_model_exchange(
-            "fmi2CompletedIntegratorStep",
-            allowed::COMPLETED_INTEGRATOR_STEP,
-        )?;
-        Ok(false)
+        const F: &str = "fmi2CompletedIntegratorStep";
+        self.check_model_exchange(F, allowed::COMPLETED_INTEGRATOR_STEP)
+            .map(|()| false)
+            .map_err(|refusal| self.refuse(refusal))
     }
 
     /// `fmi2SetTime`.
     pub fn set_time(&mut self, time: f64) -> fmi2Status {
-        const F: &str = "fmi2SetTime";
-        if let Err(e) = self.check_model_exchange(F, allowed::SET_TIME) {
-            return e;
-        }
-        if !time.is_finite() {
-            return self.fail(F, &format!("time = {time} refused: it must be finite"));
-        }
-        self.time = time;
-        fmi2OK
+        self.answering(|i| {
+            const F: &str = "fmi2SetTime";
+            i.check_model_exchange(F, allowed::SET_TIME)?;
+            if !time.is_finite() {
+                return Err(Refusal::new(
+                    F,
+                    format!("time = {time} refused: it must be finite"),
+                ));
+            }
+            i.time = time;
+            Ok(fmi2OK)
+        })
     }
 
-    fn check_state_count(&mut self, function: &str, n: usize) -> Result<(), fmi2Status> {
+    fn check_state_count(&mut self, function: &str, n: usize) -> Result<(), Refusal> {
         let expected = self.info.continuous_states.len();
         if n == expected {
             return Ok(());
         }
-        Err(self.fail(
+        Err(Refusal::new(
             function,
-            &format!(
+            format!(
                 "nx = {n}, but {} has {expected} continuous states",
                 self.info.model_identifier
             ),
@@ -715,23 +747,21 @@ impl Instance {
 
     /// `fmi2SetContinuousStates`: all of them, all finite, or nothing changes.
     pub fn set_continuous_states(&mut self, x: &[f64]) -> fmi2Status {
-        const F: &str = "fmi2SetContinuousStates";
-        if let Err(e) = self.check_model_exchange(F, allowed::SET_CONTINUOUS_STATES) {
-            return e;
-        }
-        if let Err(e) = self.check_state_count(F, x.len()) {
-            return e;
-        }
-        if let Some(bad) = x.iter().find(|v| !v.is_finite()) {
-            return self.fail(
-                F,
-                &format!("a state value {bad} refused: every value must be finite"),
-            );
-        }
-        for (vr, value) in self.info.continuous_states.iter().zip(x) {
-            self.model.set_real(*vr, *value);
-        }
-        fmi2OK
+        self.answering(|i| {
+            const F: &str = "fmi2SetContinuousStates";
+            i.check_model_exchange(F, allowed::SET_CONTINUOUS_STATES)?;
+            i.check_state_count(F, x.len())?;
+            if let Some(bad) = x.iter().find(|v| !v.is_finite()) {
+                return Err(Refusal::new(
+                    F,
+                    format!("a state value {bad} refused: every value must be finite"),
+                ));
+            }
+            for (vr, value) in i.info.continuous_states.iter().zip(x) {
+                i.model.set_real(*vr, *value);
+            }
+            Ok(fmi2OK)
+        })
     }
 
     /// Reads the variables `vrs` (states or their derivatives) into `out`.
@@ -742,23 +772,21 @@ impl Instance {
         vrs: &'static [u32],
         out: &mut [f64],
     ) -> fmi2Status {
-        if let Err(e) = self.check_model_exchange(function, allowed) {
-            return e;
-        }
-        if let Err(e) = self.check_state_count(function, out.len()) {
-            return e;
-        }
-        for (vr, value) in vrs.iter().zip(out.iter_mut()) {
-            match self.model.get_real(*vr, &self.clock()) {
-                Ok(v) if v.is_finite() => *value = v,
-                Ok(v) => {
-                    let name = self.info.variable(*vr).map_or("?", |v| v.name);
-                    return self.fail(function, &not_finite(name, v));
+        self.answering(|i| {
+            i.check_model_exchange(function, allowed)?;
+            i.check_state_count(function, out.len())?;
+            for (vr, value) in vrs.iter().zip(out.iter_mut()) {
+                match i.model.get_real(*vr, &i.clock()) {
+                    Ok(v) if v.is_finite() => *value = v,
+                    Ok(v) => {
+                        let name = i.info.variable(*vr).map_or("?", |v| v.name);
+                        return Err(Refusal::new(function, not_finite(name, v)));
+                    }
+                    Err(message) => return Err(Refusal::new(function, message)),
                 }
-                Err(message) => return self.fail(function, &message),
             }
-        }
-        fmi2OK
+            Ok(fmi2OK)
+        })
     }
 
     /// `fmi2GetDerivatives`.
@@ -783,47 +811,45 @@ impl Instance {
 
     /// `fmi2GetNominalsOfContinuousStates`: the nominals the model description declares.
     pub fn get_nominals(&mut self, nominals: &mut [f64]) -> fmi2Status {
-        const F: &str = "fmi2GetNominalsOfContinuousStates";
-        if let Err(e) = self.check_model_exchange(F, allowed::GET_NOMINALS) {
-            return e;
-        }
-        if let Err(e) = self.check_state_count(F, nominals.len()) {
-            return e;
-        }
-        nominals.copy_from_slice(self.info.nominals);
-        fmi2OK
+        self.answering(|i| {
+            const F: &str = "fmi2GetNominalsOfContinuousStates";
+            i.check_model_exchange(F, allowed::GET_NOMINALS)?;
+            i.check_state_count(F, nominals.len())?;
+            nominals.copy_from_slice(i.info.nominals);
+            Ok(fmi2OK)
+        })
     }
 
     /// `fmi2GetEventIndicators`: as many as the description declares, from the model's hook.
     pub fn get_event_indicators(&mut self, indicators: &mut [f64]) -> fmi2Status {
-        const F: &str = "fmi2GetEventIndicators";
-        if let Err(e) = self.check_model_exchange(F, allowed::GET_EVENT_INDICATORS) {
-            return e;
-        }
-        let declared = self.info.event_indicators;
-        if indicators.len() != declared {
-            let why = if declared == 0 {
-                format!(
-                    "ni = {}, but this model has no event indicators (numberOfEventIndicators = 0)",
-                    indicators.len()
-                )
-            } else {
-                format!(
-                    "ni = {}, but {} has {declared} event indicators",
-                    indicators.len(),
-                    self.info.model_identifier
-                )
-            };
-            return self.fail(F, &why);
-        }
-        let clock = self.clock();
-        if let Err(message) = self.model.event_indicators(&clock, indicators) {
-            return self.fail(F, &message);
-        }
-        if let Some(bad) = indicators.iter().find(|v| !v.is_finite()) {
-            return self.fail(F, &not_finite("an event indicator", *bad));
-        }
-        fmi2OK
+        self.answering(|i| {
+            const F: &str = "fmi2GetEventIndicators";
+            i.check_model_exchange(F, allowed::GET_EVENT_INDICATORS)?;
+            let declared = i.info.event_indicators;
+            if indicators.len() != declared {
+                let why = if declared == 0 {
+                    format!(
+                        "ni = {}, but this model has no event indicators (numberOfEventIndicators = 0)",
+                        indicators.len()
+                    )
+                } else {
+                    format!(
+                        "ni = {}, but {} has {declared} event indicators",
+                        indicators.len(),
+                        i.info.model_identifier
+                    )
+                };
+                return Err(Refusal::new(F, why));
+            }
+            let clock = i.clock();
+            if let Err(message) = i.model.event_indicators(&clock, indicators) {
+                return Err(Refusal::new(F, message));
+            }
+            if let Some(bad) = indicators.iter().find(|v| !v.is_finite()) {
+                return Err(Refusal::new(F, not_finite("an event indicator", *bad)));
+            }
+            Ok(fmi2OK)
+        })
     }
 
     pub fn status_not_available(&self, function: &str, kind: fmi2StatusKind) -> fmi2Status {
@@ -845,99 +871,94 @@ impl Instance {
         dv_known: &[f64],
         dv_unknown: &mut [f64],
     ) -> fmi2Status {
-        const F: &str = "fmi2GetDirectionalDerivative";
-        if let Err(e) = self.check_state(F, allowed::DIRECTIONAL_DERIVATIVE) {
-            return e;
-        }
-        let me = self.interface == Interface::ModelExchange;
-        let info = self.info;
-        for (vr, is_known) in unknowns
-            .iter()
-            .map(|vr| (vr, false))
-            .chain(knowns.iter().map(|vr| (vr, true)))
-        {
-            let variable = match self.variable(F, *vr) {
-                Ok(v) => v,
-                Err(e) => return e,
-            };
-            let fits = if is_known {
-                variable.causality == Causality::Input
-                    || variable.causality == Causality::Independent
-                    || (me && info.continuous_states.contains(vr))
-            } else {
-                variable.causality == Causality::Output || (me && info.derivatives.contains(vr))
-            };
-            if !fits {
-                let why = format!(
-                    "{} cannot be {} (the unknowns are outputs, and in Model Exchange state derivatives; the knowns are inputs and the independent variable, and in Model Exchange continuous states)",
-                    variable.name,
-                    if is_known { "a known" } else { "an unknown" }
-                );
-                return self.fail(F, &why);
-            }
-        }
-        if let Some(bad) = dv_known.iter().find(|v| !v.is_finite()) {
-            return self.fail(
-                F,
-                &format!("dvKnown = {bad} refused: every value must be finite"),
-            );
-        }
-        for (unknown, out) in unknowns.iter().zip(dv_unknown.iter_mut()) {
-            let mut sum = 0.0;
-            for (known, dv) in knowns.iter().zip(dv_known) {
-                match self
-                    .model
-                    .partial_derivative(*unknown, *known, &self.clock())
-                {
-                    Ok(partial) => sum += partial * dv,
-                    Err(message) => return self.fail(F, &message),
+        self.answering(|i| {
+            const F: &str = "fmi2GetDirectionalDerivative";
+            i.check_state(F, allowed::DIRECTIONAL_DERIVATIVE)?;
+            let me = i.interface == Interface::ModelExchange;
+            let info = i.info;
+            for (vr, is_known) in unknowns
+                .iter()
+                .map(|vr| (vr, false))
+                .chain(knowns.iter().map(|vr| (vr, true)))
+            {
+                let variable = i.variable(F, *vr)?;
+                let fits = if is_known {
+                    variable.causality == Causality::Input
+                        || variable.causality == Causality::Independent
+                        || (me && info.continuous_states.contains(vr))
+                } else {
+                    variable.causality == Causality::Output || (me && info.derivatives.contains(vr))
+                };
+                if !fits {
+                    let why = format!(
+                        "{} cannot be {} (the unknowns are outputs, and in Model Exchange state derivatives; the knowns are inputs and the independent variable, and in Model Exchange continuous states)",
+                        variable.name,
+                        if is_known { "a known" } else { "an unknown" }
+                    );
+                    return Err(Refusal::new(F, why));
                 }
             }
-            if !sum.is_finite() {
-                let name = self.info.variable(*unknown).map_or("?", |v| v.name);
-                return self.fail(F, &not_finite(&format!("the derivative of {name}"), sum));
+            if let Some(bad) = dv_known.iter().find(|v| !v.is_finite()) {
+                return Err(Refusal::new(F, format!("dvKnown = {bad} refused: every value must be finite"),
+                ));
             }
-            *out = sum;
-        }
-        fmi2OK
+            for (unknown, out) in unknowns.iter().zip(dv_unknown.iter_mut()) {
+                let mut sum = 0.0;
+                for (known, dv) in knowns.iter().zip(dv_known) {
+                    match i
+                        .model
+                        .partial_derivative(*unknown, *known, &i.clock())
+                    {
+                        Ok(partial) => sum += partial * dv,
+                        Err(message) => return Err(Refusal::new(F, message)),
+                    }
+                }
+                if !sum.is_finite() {
+                    let name = i.info.variable(*unknown).map_or("?", |v| v.name);
+                    return Err(Refusal::new(F, not_finite(&format!("the derivative of {name}"), sum)));
+                }
+                *out = sum;
+            }
+            Ok(fmi2OK)
+        })
     }
 
     /// `fmi2GetFMUstate`: a copy of everything that determines the future of this instance,
     /// written into `slot` (reused when it already holds a state).
     pub fn get_fmu_state(&mut self, slot: &mut Option<Box<SavedState>>) -> fmi2Status {
-        if let Err(e) = self.check_state("fmi2GetFMUstate", allowed::ANY) {
-            return e;
-        }
-        let saved = SavedState {
-            magic: SAVED_MAGIC,
-            guid: self.info.guid,
-            interface: self.interface,
-            state: self.state,
-            start_time: self.start_time,
-            stop_time: self.stop_time,
-            time: self.time,
-            terminated: self.terminated,
-            model: self.model.save_state(),
-        };
-        match slot {
-            Some(existing) => **existing = saved,
-            None => *slot = Some(Box::new(saved)),
-        }
-        fmi2OK
+        self.answering(|i| {
+            i.check_state("fmi2GetFMUstate", allowed::ANY)?;
+            let saved = SavedState {
+                magic: SAVED_MAGIC,
+                guid: i.info.guid,
+                interface: i.interface,
+                state: i.state,
+                start_time: i.start_time,
+                stop_time: i.stop_time,
+                time: i.time,
+                terminated: i.terminated,
+                model: i.model.save_state(),
+            };
+            match slot {
+                Some(existing) => **existing = saved,
+                None => *slot = Some(Box::new(saved)),
+            }
+            Ok(fmi2OK)
+        })
     }
 
     /// `fmi2SetFMUstate`: back to a state taken from an instance of the same model (or
     /// deserialized, and so checked, for it).
     pub fn set_fmu_state(&mut self, saved: &SavedState) -> fmi2Status {
-        const F: &str = "fmi2SetFMUstate";
-        if let Err(e) = self.check_state(F, allowed::ANY) {
-            return e;
-        }
-        if let Err(message) = self.check_belongs(saved) {
-            return self.fail(F, &message);
-        }
-        self.restore(saved);
-        fmi2OK
+        self.answering(|i| {
+            const F: &str = "fmi2SetFMUstate";
+            i.check_state(F, allowed::ANY)?;
+            if let Err(message) = i.check_belongs(saved) {
+                return Err(Refusal::new(F, message));
+            }
+            i.restore(saved);
+            Ok(fmi2OK)
+        })
     }
 
     fn check_belongs(&self, saved: &SavedState) -> Result<(), String> {
@@ -978,7 +999,8 @@ impl Instance {
     /// instance would), so that a state from elsewhere is never trusted blindly.
     pub fn deserialize_fmu_state(&mut self, bytes: &[u8]) -> Result<SavedState, fmi2Status> {
         const F: &str = "fmi2DeSerializeFMUstate";
-        self.check_state(F, allowed::ANY)?;
+        self.check_state(F, allowed::ANY)
+            .map_err(|refusal| self.refuse(refusal))?;
         let checked = SavedState::from_bytes(
             bytes,
             self.info.guid,
@@ -1006,7 +1028,7 @@ impl Instance {
             }
             Ok(saved)
         });
-        checked.map_err(|message| self.fail(F, &message))
+        checked.map_err(|message| self.refuse(Refusal::new(F, message)))
     }
 
     pub fn last_successful_time(&self) -> f64 {
