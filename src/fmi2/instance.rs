@@ -312,7 +312,7 @@ impl Instance {
                     };
                     Ok(fmi2OK)
                 }
-                Err(message) => Err(Refusal::new(F, message)),
+                Err(message) => Err(Refusal::new(F, message.to_string())),
             }
         })
     }
@@ -630,7 +630,7 @@ impl Instance {
                     );
                     Ok(fmi2Discard)
                 }
-                Err(message) => Err(Refusal::new(F, message)),
+                Err(message) => Err(Refusal::new(F, message.to_string())),
             }
         })
     }
@@ -689,7 +689,7 @@ impl Instance {
             .and_then(|()| {
                 self.model
                     .update_discrete_states(&clock)
-                    .map_err(|message| Refusal::new(F, message))
+                    .map_err(|message| Refusal::new(F, message.to_string()))
             })
             .map_err(|refusal| self.refuse(refusal))
     }
@@ -782,7 +782,7 @@ impl Instance {
                         let name = i.info.variable(*vr).map_or("?", |v| v.name);
                         return Err(Refusal::new(function, not_finite(name, v)));
                     }
-                    Err(message) => return Err(Refusal::new(function, message)),
+                    Err(message) => return Err(Refusal::new(function, message.to_string())),
                 }
             }
             Ok(fmi2OK)
@@ -843,7 +843,7 @@ impl Instance {
             }
             let clock = i.clock();
             if let Err(message) = i.model.event_indicators(&clock, indicators) {
-                return Err(Refusal::new(F, message));
+                return Err(Refusal::new(F, message.to_string()));
             }
             if let Some(bad) = indicators.iter().find(|v| !v.is_finite()) {
                 return Err(Refusal::new(F, not_finite("an event indicator", *bad)));
@@ -910,7 +910,7 @@ impl Instance {
                         .partial_derivative(*unknown, *known, &i.clock())
                     {
                         Ok(partial) => sum += partial * dv,
-                        Err(message) => return Err(Refusal::new(F, message)),
+                        Err(message) => return Err(Refusal::new(F, message.to_string())),
                     }
                 }
                 if !sum.is_finite() {
@@ -954,7 +954,7 @@ impl Instance {
             const F: &str = "fmi2SetFMUstate";
             i.check_state(F, allowed::ANY)?;
             if let Err(message) = i.check_belongs(saved) {
-                return Err(Refusal::new(F, message));
+                return Err(Refusal::new(F, message.to_string()));
             }
             i.restore(saved);
             Ok(fmi2OK)

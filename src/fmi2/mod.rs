@@ -11,5 +11,5 @@ pub mod model;
 pub mod types;
 pub mod variables;
 
-pub use model::{Clock, EventUpdate, Model, ModelFactory, StepOutcome, ValueArray};
+pub use model::{Clock, EventUpdate, Model, ModelError, ModelFactory, StepOutcome, ValueArray};
 pub use variables::{Causality, Initial, ModelInfo, Variability, VariableInfo, VariableKind};

@@ -62,7 +62,11 @@ pub struct EventUpdate {
     pub next_event_time: Option<f64>,
 }
 
-/// One FMU's behaviour. Errors are messages for the importer's logger.
+/// Why a hook failed: a physics error keeps its type, a message is a `String`; the FMI layer
+/// logs its `Display` (`?` converts either).
+pub type ModelError = Box<dyn std::error::Error + Send + Sync>;
+
+/// One FMU's behaviour. Errors stay typed ([`ModelError`]) until the FMI layer logs them.
 pub trait Model {
     fn info(&self) -> &'static ModelInfo;
 
@@ -75,17 +79,17 @@ pub trait Model {
     /// The value of `vr` (known to exist, never the independent variable: the FMI layer answers
     /// that with its clock) at `clock`, computing calculated variables from the values set so
     /// far. Fails when a value it needs is invalid (e.g. a parameter breaks its rule).
-    fn get_real(&mut self, vr: u32, clock: &Clock) -> Result<f64, String>;
+    fn get_real(&mut self, vr: u32, clock: &Clock) -> Result<f64, ModelError>;
 
     /// Stores `value` (finite) for `vr` (known to exist and to be settable now; never the
     /// independent variable).
     fn set_real(&mut self, vr: u32, value: f64);
 
     /// End of initialization: validate every parameter and prepare the step (e.g. the gain).
-    fn exit_initialization(&mut self, clock: &Clock) -> Result<(), String>;
+    fn exit_initialization(&mut self, clock: &Clock) -> Result<(), ModelError>;
 
     /// Integrate from `clock.now` over `step` (> 0).
-    fn do_step(&mut self, clock: &Clock, step: f64) -> Result<StepOutcome, String>;
+    fn do_step(&mut self, clock: &Clock, step: f64) -> Result<StepOutcome, ModelError>;
 
     /// The partial derivative of `unknown` (an output, or in Model Exchange a state derivative)
     /// with respect to `known` (an input, the independent variable time, or in Model Exchange a
@@ -96,13 +100,13 @@ pub trait Model {
         unknown: u32,
         known: u32,
         clock: &Clock,
-    ) -> Result<f64, String>;
+    ) -> Result<f64, ModelError>;
 
     /// The Integer variable `vr` (known to be one) at `clock`; by default its stored value.
-    fn get_integer(&mut self, vr: u32, _clock: &Clock) -> Result<i32, String> {
+    fn get_integer(&mut self, vr: u32, _clock: &Clock) -> Result<i32, ModelError> {
         self.values()
             .get_integer(vr)
-            .ok_or_else(|| format!("unknown value reference {vr}"))
+            .ok_or_else(|| format!("unknown value reference {vr}").into())
     }
 
     /// Stores `value` for Integer variable `vr` (known to be one and settable now).
@@ -111,10 +115,10 @@ pub trait Model {
     }
 
     /// The Boolean variable `vr` (known to be one) at `clock`; by default its stored value.
-    fn get_boolean(&mut self, vr: u32, _clock: &Clock) -> Result<bool, String> {
+    fn get_boolean(&mut self, vr: u32, _clock: &Clock) -> Result<bool, ModelError> {
         self.values()
             .get_boolean(vr)
-            .ok_or_else(|| format!("unknown value reference {vr}"))
+            .ok_or_else(|| format!("unknown value reference {vr}").into())
     }
 
     /// Stores `value` for Boolean variable `vr` (known to be one and settable now).
@@ -124,13 +128,13 @@ pub trait Model {
 
     /// Model Exchange: the event indicators at `clock` into `out` (as many as the description's
     /// `numberOfEventIndicators`: none by default).
-    fn event_indicators(&mut self, _clock: &Clock, _out: &mut [f64]) -> Result<(), String> {
+    fn event_indicators(&mut self, _clock: &Clock, _out: &mut [f64]) -> Result<(), ModelError> {
         Ok(())
     }
 
     /// Model Exchange, Event Mode: update the discrete states at `clock` (`fmi2NewDiscreteStates`);
     /// by default there are none to update.
-    fn update_discrete_states(&mut self, _clock: &Clock) -> Result<EventUpdate, String> {
+    fn update_discrete_states(&mut self, _clock: &Clock) -> Result<EventUpdate, ModelError> {
         Ok(EventUpdate::default())
     }
 

@@ -1,7 +1,7 @@
 //! `InvertedPendulum`: the plant alone, driven by the input force `F`.
 
 use super::{vr, Values, INFO};
-use crate::fmi2::{Clock, Model, ModelInfo, StepOutcome};
+use crate::fmi2::{Clock, Model, ModelError, ModelInfo, StepOutcome};
 use crate::models::{
     cart_pole_of, divergence_reason, integrate_step, position, state_of, state_output_partial,
     value_hooks,
@@ -14,11 +14,9 @@ pub struct InvertedPendulum {
 }
 
 impl InvertedPendulum {
-    fn validate(&self) -> Result<(), String> {
-        cart_pole_of!(self.values)
-            .validate()
-            .map_err(|e| e.to_string())?;
-        check_parameter("h", self.values.h, Rule::Positive).map_err(|e| e.to_string())
+    fn validate(&self) -> Result<(), ModelError> {
+        cart_pole_of!(self.values).validate()?;
+        Ok(check_parameter("h", self.values.h, Rule::Positive)?)
     }
 }
 
@@ -29,11 +27,11 @@ impl Model for InvertedPendulum {
 
     value_hooks!();
 
-    fn get_real(&mut self, r: u32, _clock: &Clock) -> Result<f64, String> {
+    fn get_real(&mut self, r: u32, _clock: &Clock) -> Result<f64, ModelError> {
         let v = &mut self.values;
         if r == vr::E || position(INFO.derivatives, r).is_some() {
             let plant = cart_pole_of!(v);
-            plant.validate().map_err(|e| e.to_string())?;
+            plant.validate()?;
             let w = state_of!(v);
             v.E = plant.energy(&w);
             let mut dw = [0.0; 4];
@@ -42,7 +40,7 @@ impl Model for InvertedPendulum {
         }
         self.values
             .get(r)
-            .ok_or_else(|| format!("unknown value reference {r}"))
+            .ok_or_else(|| format!("unknown value reference {r}").into())
     }
 
     fn set_real(&mut self, r: u32, value: f64) {
@@ -53,11 +51,11 @@ impl Model for InvertedPendulum {
         }
     }
 
-    fn exit_initialization(&mut self, _clock: &Clock) -> Result<(), String> {
+    fn exit_initialization(&mut self, _clock: &Clock) -> Result<(), ModelError> {
         self.validate()
     }
 
-    fn do_step(&mut self, clock: &Clock, step: f64) -> Result<StepOutcome, String> {
+    fn do_step(&mut self, clock: &Clock, step: f64) -> Result<StepOutcome, ModelError> {
         let time = clock.now;
         let v = &mut self.values;
         let plant = cart_pole_of!(v);
@@ -89,10 +87,10 @@ impl Model for InvertedPendulum {
         unknown: u32,
         known: u32,
         _clock: &Clock,
-    ) -> Result<f64, String> {
+    ) -> Result<f64, ModelError> {
         let v = &self.values;
         let plant = cart_pole_of!(v);
-        plant.validate().map_err(|e| e.to_string())?;
+        plant.validate()?;
         let w = state_of!(v);
         if let Some(partial) = state_output_partial(&INFO, &plant, &w, vr::E, unknown, known) {
             return Ok(partial); // F reaches no output directly: only through the states

@@ -2,7 +2,7 @@
 //! (continuous feedback), with a disturbance force and a cart position reference as inputs.
 
 use super::{vr, Values, INFO};
-use crate::fmi2::{Clock, Model, ModelInfo, StepOutcome};
+use crate::fmi2::{Clock, Model, ModelError, ModelInfo, StepOutcome};
 use crate::models::{
     cart_pole_of, controller_state_hooks, divergence_reason, integrate_step, lqr_design_of,
     position, state_of, state_output_partial, value_hooks, GainCache,
@@ -23,11 +23,11 @@ impl Model for InvertedPendulumLqr {
 
     value_hooks!();
 
-    fn get_real(&mut self, r: u32, clock: &Clock) -> Result<f64, String> {
+    fn get_real(&mut self, r: u32, clock: &Clock) -> Result<f64, ModelError> {
         let v = &mut self.values;
         if r == vr::E {
             let plant = cart_pole_of!(v);
-            plant.validate().map_err(|e| e.to_string())?;
+            plant.validate()?;
             v.E = plant.energy(&state_of!(v));
         }
         if position(INFO.derivatives, r).is_some() {
@@ -53,7 +53,7 @@ impl Model for InvertedPendulumLqr {
             v.F = schedule.control(clock.now, &state_of!(v), &[v.x_ref, 0.0, 0.0, 0.0]);
         }
         v.get(r)
-            .ok_or_else(|| format!("unknown value reference {r}"))
+            .ok_or_else(|| format!("unknown value reference {r}").into())
     }
 
     fn set_real(&mut self, r: u32, value: f64) {
@@ -65,15 +65,15 @@ impl Model for InvertedPendulumLqr {
         }
     }
 
-    fn exit_initialization(&mut self, clock: &Clock) -> Result<(), String> {
+    fn exit_initialization(&mut self, clock: &Clock) -> Result<(), ModelError> {
         let v = &self.values;
-        check_parameter("h", v.h, Rule::Positive).map_err(|e| e.to_string())?;
+        check_parameter("h", v.h, Rule::Positive)?;
         self.gain
             .schedule(&cart_pole_of!(v), &lqr_design_of!(v), clock.start)
             .map(|_| ())
     }
 
-    fn do_step(&mut self, clock: &Clock, step: f64) -> Result<StepOutcome, String> {
+    fn do_step(&mut self, clock: &Clock, step: f64) -> Result<StepOutcome, ModelError> {
         let time = clock.now;
         let v = &mut self.values;
         let plant = cart_pole_of!(v);
@@ -118,7 +118,7 @@ impl Model for InvertedPendulumLqr {
         unknown: u32,
         known: u32,
         clock: &Clock,
-    ) -> Result<f64, String> {
+    ) -> Result<f64, ModelError> {
         let v = &self.values;
         let plant = cart_pole_of!(v);
         let schedule = self

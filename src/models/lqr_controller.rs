@@ -4,7 +4,7 @@
 //! that is the value at t + H for the inputs held over the step (docs/model.md, co-simulation semantics).
 
 use super::{vr, Values, INFO};
-use crate::fmi2::{Clock, Model, ModelInfo, StepOutcome};
+use crate::fmi2::{Clock, Model, ModelError, ModelInfo, StepOutcome};
 use crate::models::{
     cart_pole_of, controller_state_hooks, lqr_design_of, state_of, value_hooks, GainCache,
 };
@@ -22,7 +22,7 @@ impl Model for LqrController {
 
     value_hooks!();
 
-    fn get_real(&mut self, r: u32, clock: &Clock) -> Result<f64, String> {
+    fn get_real(&mut self, r: u32, clock: &Clock) -> Result<f64, ModelError> {
         if matches!(
             r,
             vr::F | vr::K_x | vr::K_x_dot | vr::K_theta | vr::K_theta_dot
@@ -36,7 +36,7 @@ impl Model for LqrController {
         }
         self.values
             .get(r)
-            .ok_or_else(|| format!("unknown value reference {r}"))
+            .ok_or_else(|| format!("unknown value reference {r}").into())
     }
 
     fn set_real(&mut self, r: u32, value: f64) {
@@ -44,14 +44,14 @@ impl Model for LqrController {
         self.values.set(r, value);
     }
 
-    fn exit_initialization(&mut self, clock: &Clock) -> Result<(), String> {
+    fn exit_initialization(&mut self, clock: &Clock) -> Result<(), ModelError> {
         let v = &self.values;
         self.gain
             .schedule(&cart_pole_of!(v), &lqr_design_of!(v), clock.start)
             .map(|_| ())
     }
 
-    fn do_step(&mut self, clock: &Clock, step: f64) -> Result<StepOutcome, String> {
+    fn do_step(&mut self, clock: &Clock, step: f64) -> Result<StepOutcome, ModelError> {
         Ok(match self.gain.beyond_horizon_warning(clock.now + step) {
             Some(warning) => StepOutcome::CompletedWithWarning(warning),
             None => StepOutcome::Completed,
@@ -65,7 +65,7 @@ impl Model for LqrController {
         unknown: u32,
         known: u32,
         clock: &Clock,
-    ) -> Result<f64, String> {
+    ) -> Result<f64, ModelError> {
         let v = &self.values;
         let schedule = self
             .gain

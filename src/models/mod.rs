@@ -140,7 +140,7 @@ impl GainCache {
         plant: &CartPole,
         design: &LqrDesign,
         start_time: f64,
-    ) -> Result<&GainSchedule, String> {
+    ) -> Result<&GainSchedule, crate::fmi2::ModelError> {
         let same_start = self.designed_for.is_some_and(|(_, _, t0)| t0 == start_time);
         if self.verified && same_start && self.schedule.is_some() {
             // Tests run unoptimised: there, a change the model did not report is caught here.
@@ -152,22 +152,21 @@ impl GainCache {
             return self
                 .schedule
                 .as_ref()
-                .ok_or_else(|| "no gain schedule".to_string());
+                .ok_or_else(|| "no gain schedule".into());
         }
         self.verified = false;
         let key = (*plant, *design, start_time);
         if self.designed_for != Some(key) || self.schedule.is_none() {
             self.schedule = None;
             self.designed_for = None;
-            let schedule =
-                design_gain_schedule(plant, design, start_time).map_err(|e| e.to_string())?;
+            let schedule = design_gain_schedule(plant, design, start_time)?;
             self.schedule = Some(schedule);
             self.designed_for = Some(key);
         }
         self.verified = true;
         self.schedule
             .as_ref()
-            .ok_or_else(|| "no gain schedule".to_string())
+            .ok_or_else(|| "no gain schedule".into())
     }
 
     /// To be called whenever the model's values may have changed.

@@ -4,7 +4,7 @@
 //! of a model with discrete modes (flying, resting).
 
 use super::{vr, Values, INFO};
-use crate::fmi2::{Clock, EventUpdate, Model, ModelInfo, StepOutcome};
+use crate::fmi2::{Clock, EventUpdate, Model, ModelError, ModelInfo, StepOutcome};
 use crate::models::{integrate_step, substep_count, value_hooks};
 
 #[derive(Default)]
@@ -42,29 +42,29 @@ impl Model for BouncingBall {
 
     value_hooks!();
 
-    fn get_real(&mut self, r: u32, _clock: &Clock) -> Result<f64, String> {
+    fn get_real(&mut self, r: u32, _clock: &Clock) -> Result<f64, ModelError> {
         let moving = self.moving();
         let v = &mut self.values;
         if r == vr::der_h || r == vr::der_v {
             (v.der_h, v.der_v) = if moving { (v.v, -v.g) } else { (0.0, 0.0) };
         }
         v.get(r)
-            .ok_or_else(|| format!("unknown value reference {r}"))
+            .ok_or_else(|| format!("unknown value reference {r}").into())
     }
 
     fn set_real(&mut self, r: u32, value: f64) {
         self.values.set(r, value);
     }
 
-    fn exit_initialization(&mut self, _clock: &Clock) -> Result<(), String> {
+    fn exit_initialization(&mut self, _clock: &Clock) -> Result<(), ModelError> {
         if self.values.step > 0.0 {
             Ok(())
         } else {
-            Err(format!("step = {} must be > 0", self.values.step))
+            Err(format!("step = {} must be > 0", self.values.step).into())
         }
     }
 
-    fn do_step(&mut self, clock: &Clock, step: f64) -> Result<StepOutcome, String> {
+    fn do_step(&mut self, clock: &Clock, step: f64) -> Result<StepOutcome, ModelError> {
         let n = substep_count(step, self.values.step)?;
         let dt = step / n as f64;
         let g = self.values.g;
@@ -94,7 +94,7 @@ impl Model for BouncingBall {
         unknown: u32,
         known: u32,
         _clock: &Clock,
-    ) -> Result<f64, String> {
+    ) -> Result<f64, ModelError> {
         let moving = self.moving();
         Ok(match (unknown, known) {
             (u, k) if u == k => 1.0,
@@ -103,7 +103,7 @@ impl Model for BouncingBall {
         })
     }
 
-    fn event_indicators(&mut self, _clock: &Clock, out: &mut [f64]) -> Result<(), String> {
+    fn event_indicators(&mut self, _clock: &Clock, out: &mut [f64]) -> Result<(), ModelError> {
         out[0] = if self.values.resting {
             1.0
         } else {
@@ -112,7 +112,7 @@ impl Model for BouncingBall {
         Ok(())
     }
 
-    fn update_discrete_states(&mut self, _clock: &Clock) -> Result<EventUpdate, String> {
+    fn update_discrete_states(&mut self, _clock: &Clock) -> Result<EventUpdate, ModelError> {
         let bounced = self.hits_the_floor();
         if bounced {
             self.bounce();
