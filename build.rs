@@ -187,6 +187,28 @@ impl ModelFiles {
     }
 }
 
+/// A model's documentation page, each line `<!--#include FILE-->` replaced by FILE (relative to
+/// the page's folder, e.g. `fragments/lqr.html`): text several models share is written once.
+fn page_html(path: &Path) -> String {
+    let read = |p: &Path| {
+        std::fs::read_to_string(p).unwrap_or_else(|e| panic!("cannot read {}: {e}", p.display()))
+    };
+    let dir = path.parent().expect("a page's folder");
+    read(path)
+        .split_inclusive('\n')
+        .map(|line| {
+            let directive = line.trim();
+            match directive
+                .strip_prefix("<!--#include ")
+                .and_then(|rest| rest.strip_suffix("-->"))
+            {
+                Some(file) => read(&dir.join(file.trim())),
+                None => line.to_string(),
+            }
+        })
+        .collect()
+}
+
 /// The modules `src/models/mod.rs` declares itself (`mod name;` or `pub mod name;`): no model's
 /// generated module may take one of their names.
 fn hand_written_modules(mod_rs: &Path) -> std::collections::HashSet<String> {
@@ -558,7 +580,7 @@ fn emit_module(code: &mut String, d: &Description, guid: &str, xml_name: &str, f
         ),
     );
     w(code, format!("    pub const GUID: &str = {guid:?};\n"));
-    w(code, format!("    /// The model's own part of its documentation page (`modelDescription/{}.html`).\n    pub const DOCUMENTATION_HTML: &str = include_str!({:?});\n", d.model_identifier, files.documentation.display().to_string()));
+    w(code, format!("    /// The model's own part of its documentation page (`{}.html`, its includes expanded).\n    pub const DOCUMENTATION_HTML: &str = {:?};\n", d.model_identifier, page_html(&files.documentation)));
     w(code, format!("    /// The `modelDescription.xml` packaged into the FMU (the source with its GUID filled in).\n    pub const MODEL_DESCRIPTION_XML: &str = include_str!(concat!(env!(\"OUT_DIR\"), \"/{xml_name}\"));\n"));
     w(code, format!("    pub const DEFAULT_START_TIME: f64 = {:?};\n    pub const DEFAULT_STOP_TIME: f64 = {:?};\n    pub const DEFAULT_STEP_SIZE: f64 = {:?};\n", d.default_start, d.default_stop, d.default_step));
     w(
