@@ -76,3 +76,20 @@ def test_the_new_model_runs_through_fmpy(scratch, fmi_type):
     # RK2 (h = 1 ms) in Co-Simulation, fmpy's CVode in Model Exchange: both far below 1e-4.
     assert worst < 1e-4, f"{fmi_type}: max |x - 2 exp(-0.8 t)| = {worst}"
     assert result["time"][-1] == pytest.approx(2.0)
+
+
+@pytest.mark.parametrize("missing, says", [
+    ("modelDescription/Decay.html", "needs its documentation page"),
+    ("src/models/decay.rs", "needs its Rust hooks"),
+])
+def test_the_build_fails_without_each_of_the_files(scratch, missing, says):
+    path = scratch / missing
+    kept = path.read_text()
+    path.unlink()
+    try:
+        run = subprocess.run(["cargo", "build", "--release", "--lib"], cwd=scratch,
+                             capture_output=True, text=True, timeout=1800)
+    finally:
+        path.write_text(kept)
+    assert run.returncode != 0
+    assert says in run.stderr, run.stderr[-3000:]
