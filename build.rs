@@ -20,6 +20,8 @@ struct Variable {
     description: String,
     unit: Option<String>,
     start: Option<f64>,
+    /// The start of a String variable.
+    start_text: Option<String>,
     /// The `nominal` attribute (FMI 2.0: 1 when absent).
     nominal: Option<f64>,
     /// The Rust identifier of the name (`der(x)` becomes `der_x`).
@@ -317,6 +319,7 @@ fn parse(path: &Path, xml: &str) -> Description {
                         description: attribute(&e, "description").unwrap_or_default(),
                         unit: None,
                         start: None,
+                        start_text: None,
                         nominal: None,
                         ident: rust_identifier(&name),
                         derivative_of: None,
@@ -353,9 +356,17 @@ fn parse(path: &Path, xml: &str) -> Description {
                         }
                     });
                 }
-                b"String" | b"Enumeration" => {
+                b"String" => {
+                    let variable = description
+                        .variables
+                        .last_mut()
+                        .expect("String outside a ScalarVariable");
+                    variable.kind = "String";
+                    variable.start_text = attribute(&e, "start");
+                }
+                b"Enumeration" => {
                     panic!(
-                        "{}: String and Enumeration variables are not supported by the generator yet",
+                        "{}: Enumeration variables are not supported by the generator yet",
                         path.display()
                     )
                 }
@@ -414,7 +425,7 @@ fn check(path: &Path, d: &Description) {
             || matches!(v.initial.as_deref(), Some("exact") | Some("approx"));
         assert_eq!(
             needs_start,
-            v.start.is_some(),
+            v.start.is_some() || v.start_text.is_some(),
             "{}: {}: start value present/absent contrary to its causality/initial",
             path.display(),
             v.name
@@ -491,6 +502,7 @@ fn rust_type(kind: &str) -> &'static str {
     match kind {
         "Integer" => "i32",
         "Boolean" => "bool",
+        "String" => "String",
         _ => "f64",
     }
 }
@@ -531,6 +543,45 @@ fn emit_typed_access(code: &mut String, stored: &[&Variable], kind: &str, suffix
         code,
         "                _ => false,\n            }}\n        }}\n"
     );
+}
+
+/// The String variables' accessors, and all of them at once for FMU states.
+fn emit_string_access(code: &mut String, stored: &[&Variable]) {
+    let strings: Vec<&&Variable> = stored.iter().filter(|v| v.kind == "String").collect();
+    let _ = writeln!(code, "        /// The value of String variable `vr`, or `None` for any other reference.\n        pub fn get_string(&self, vr: u32) -> Option<&str> {{\n            match vr {{");
+    for v in &strings {
+        let _ = writeln!(
+            code,
+            "                {} => Some(&self.{}),",
+            v.value_reference, v.ident
+        );
+    }
+    let _ = writeln!(
+        code,
+        "                _ => None,\n            }}\n        }}\n"
+    );
+    let _ = writeln!(code, "        /// Sets String variable `vr`; `false` for any other reference.\n        pub fn set_string(&mut self, vr: u32, value: &str) -> bool {{\n            match vr {{");
+    for v in &strings {
+        let _ = writeln!(
+            code,
+            "                {} => {{\n                    self.{} = value.to_string();\n                    true\n                }}",
+            v.value_reference, v.ident
+        );
+    }
+    let _ = writeln!(
+        code,
+        "                _ => false,\n            }}\n        }}\n"
+    );
+    let _ = writeln!(code, "        /// The String values, in value-reference order.\n        pub fn strings(&self) -> Vec<String> {{\n            vec![");
+    for v in &strings {
+        let _ = writeln!(code, "                self.{}.clone(),", v.ident);
+    }
+    let _ = writeln!(code, "            ]\n        }}\n");
+    let _ = writeln!(code, "        /// Sets the String values from [`Values::strings`]; `false` (nothing changed) for another\n        /// number of them.\n        pub fn restore_strings(&mut self, strings: &[String]) -> bool {{\n            let [{}] = strings else {{\n                return false;\n            }};", strings.iter().map(|v| v.ident.clone()).collect::<Vec<_>>().join(", "));
+    for v in &strings {
+        let _ = writeln!(code, "            self.{0} = {0}.clone();", v.ident);
+    }
+    let _ = writeln!(code, "            true\n        }}\n");
 }
 
 fn snake_case(name: &str) -> String {
@@ -679,6 +730,10 @@ fn emit_module(code: &mut String, d: &Description, guid: &str, xml_name: &str, f
     for v in &stored {
         let start = v.start.unwrap_or(0.0);
         let literal = match v.kind {
+            "String" => format!(
+                "String::from({:?})",
+                v.start_text.as_deref().unwrap_or_default()
+            ),
             "Integer" => format!("{}", start as i32),
             "Boolean" => format!("{}", start != 0.0),
             _ => format!("{start:?}"),
@@ -696,6 +751,9 @@ fn emit_module(code: &mut String, d: &Description, guid: &str, xml_name: &str, f
     ] {
         emit_typed_access(code, &stored, kind, suffix);
     }
+    emit_string_access(code, &stored);
+    // The numbers of an FMU state: every stored variable but the Strings (kept beside them).
+    let stored: Vec<&Variable> = stored.into_iter().filter(|v| v.kind != "String").collect();
     let pairs: Vec<(u32, u32)> = start_parameters(d)
         .into_iter()
         .map(|(p, v)| {
@@ -733,7 +791,11 @@ fn emit_module(code: &mut String, d: &Description, guid: &str, xml_name: &str, f
         };
         w(code, format!("                {}: {expr},\n", v.ident));
     }
+    if d.variables.iter().any(|v| v.kind == "String") {
+        // The Strings are not numbers: their start values here, an FMU state restores them apart.
+        w(code, "                ..Self::default()\n".into());
+    }
     w(code, "            })\n        }\n    }\n\n".into());
-    w(code, "    impl crate::fmi2::ValueArray for Values {\n        fn to_vec(&self) -> Vec<f64> {\n            self.to_array().to_vec()\n        }\n\n        fn restore_from(&mut self, values: &[f64]) -> bool {\n            match values.try_into().ok().and_then(Self::from_array) {\n                Some(restored) => {\n                    *self = restored;\n                    true\n                }\n                None => false,\n            }\n        }\n\n        fn count(&self) -> usize {\n            Self::COUNT\n        }\n\n        fn get_integer(&self, vr: u32) -> Option<i32> {\n            Values::get_integer(self, vr)\n        }\n\n        fn set_integer(&mut self, vr: u32, value: i32) -> bool {\n            Values::set_integer(self, vr, value)\n        }\n\n        fn get_boolean(&self, vr: u32) -> Option<bool> {\n            Values::get_boolean(self, vr)\n        }\n\n        fn set_boolean(&mut self, vr: u32, value: bool) -> bool {\n            Values::set_boolean(self, vr, value)\n        }\n    }\n\n".into());
+    w(code, "    impl crate::fmi2::ValueArray for Values {\n        fn to_vec(&self) -> Vec<f64> {\n            self.to_array().to_vec()\n        }\n\n        fn restore_from(&mut self, values: &[f64]) -> bool {\n            match values.try_into().ok().and_then(Self::from_array) {\n                Some(restored) => {\n                    *self = restored;\n                    true\n                }\n                None => false,\n            }\n        }\n\n        fn count(&self) -> usize {\n            Self::COUNT\n        }\n\n        fn get_integer(&self, vr: u32) -> Option<i32> {\n            Values::get_integer(self, vr)\n        }\n\n        fn set_integer(&mut self, vr: u32, value: i32) -> bool {\n            Values::set_integer(self, vr, value)\n        }\n\n        fn get_boolean(&self, vr: u32) -> Option<bool> {\n            Values::get_boolean(self, vr)\n        }\n\n        fn set_boolean(&mut self, vr: u32, value: bool) -> bool {\n            Values::set_boolean(self, vr, value)\n        }\n\n        fn get_string(&self, vr: u32) -> Option<&str> {\n            Values::get_string(self, vr)\n        }\n\n        fn set_string(&mut self, vr: u32, value: &str) -> bool {\n            Values::set_string(self, vr, value)\n        }\n\n        fn strings(&self) -> Vec<String> {\n            Values::strings(self)\n        }\n\n        fn restore_strings(&mut self, strings: &[String]) -> bool {\n            Values::restore_strings(self, strings)\n        }\n    }\n\n".into());
     w(code, format!("    /// The model's hooks (`src/models/{m}.rs`).\n    #[path = {:?}]\n    mod hooks;\n    pub use hooks::*;\n}}\n\n", files.hooks.display().to_string()));
 }

@@ -370,30 +370,6 @@ pub unsafe extern "C" fn fmi2SetReal(
     })
 }
 
-/// String access: no such variables here.
-///
-/// # Safety
-/// As [`with_instance`]; `vr` holds `nvr` elements.
-unsafe fn non_real(
-    c: fmi2Component,
-    function: &str,
-    allowed: u8,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    values_null: bool,
-) -> fmi2Status {
-    with_instance(c, function, |i| {
-        // SAFETY: the FMI contract: vr holds nvr elements.
-        let Some(vrs) = (unsafe { slice(vr, nvr) }) else {
-            return null_argument(i, function, "vr");
-        };
-        if nvr > 0 && values_null {
-            return null_argument(i, function, "value");
-        }
-        i.access_non_real(function, allowed, vrs)
-    })
-}
-
 /// `fmi2GetInteger` and `fmi2GetBoolean` (both `int` in C): the declared variables of `kind`.
 ///
 /// # Safety
@@ -408,10 +384,12 @@ unsafe fn get_discrete(
 ) -> fmi2Status {
     with_instance(c, function, |i| {
         // SAFETY: the FMI contract: vr and value hold nvr elements each.
-        let (Some(vrs), Some(values)) =
-            (unsafe { slice(vr, nvr) }, unsafe { slice_mut(value, nvr) })
-        else {
-            return null_argument(i, function, "vr or value");
+        let Some(vrs) = (unsafe { slice(vr, nvr) }) else {
+            return null_argument(i, function, "vr");
+        };
+        // SAFETY: as above.
+        let Some(values) = (unsafe { slice_mut(value, nvr) }) else {
+            return null_argument(i, function, "value");
         };
         i.get_discrete(function, kind, vrs, values)
     })
@@ -431,9 +409,12 @@ unsafe fn set_discrete(
 ) -> fmi2Status {
     with_instance(c, function, |i| {
         // SAFETY: the FMI contract: vr and value hold nvr elements each.
-        let (Some(vrs), Some(values)) = (unsafe { slice(vr, nvr) }, unsafe { slice(value, nvr) })
-        else {
-            return null_argument(i, function, "vr or value");
+        let Some(vrs) = (unsafe { slice(vr, nvr) }) else {
+            return null_argument(i, function, "vr");
+        };
+        // SAFETY: as above.
+        let Some(values) = (unsafe { slice(value, nvr) }) else {
+            return null_argument(i, function, "value");
         };
         i.trace(|| format!("{function}: {vrs:?} = {values:?}"));
         i.set_discrete(function, kind, vrs, values)
@@ -481,7 +462,18 @@ pub unsafe extern "C" fn fmi2GetString(
     nvr: usize,
     value: *mut fmi2String,
 ) -> fmi2Status {
-    non_real(c, "fmi2GetString", allowed::GET, vr, nvr, value.is_null())
+    const F: &str = "fmi2GetString";
+    with_instance(c, F, |i| {
+        // SAFETY: the FMI contract: vr and value hold nvr elements each.
+        let Some(vrs) = (unsafe { slice(vr, nvr) }) else {
+            return null_argument(i, F, "vr");
+        };
+        // SAFETY: as above.
+        let Some(values) = (unsafe { slice_mut(value, nvr) }) else {
+            return null_argument(i, F, "value");
+        };
+        i.get_string(vrs, values)
+    })
 }
 
 /// `fmi2SetInteger` of FMI 2.0.
@@ -525,7 +517,30 @@ pub unsafe extern "C" fn fmi2SetString(
     nvr: usize,
     value: *const fmi2String,
 ) -> fmi2Status {
-    non_real(c, "fmi2SetString", allowed::SET, vr, nvr, value.is_null())
+    const F: &str = "fmi2SetString";
+    with_instance(c, F, |i| {
+        // SAFETY: the FMI contract: vr and value hold nvr elements each.
+        let Some(vrs) = (unsafe { slice(vr, nvr) }) else {
+            return null_argument(i, F, "vr");
+        };
+        // SAFETY: as above.
+        let Some(pointers) = (unsafe { slice(value, nvr) }) else {
+            return null_argument(i, F, "value");
+        };
+        if !i.info().has_kind(VariableKind::String) {
+            return i.set_string(vrs, &[]); // refused by reference, the strings unread
+        }
+        let mut values = Vec::with_capacity(pointers.len());
+        for &p in pointers {
+            // SAFETY: the FMI contract: each value is NULL or NUL-terminated.
+            match unsafe { string(p) } {
+                Some(text) => values.push(text.into_owned()),
+                None => return null_argument(i, F, "a value"),
+            }
+        }
+        i.trace(|| format!("{F}: {vrs:?} = {values:?}"));
+        i.set_string(vrs, &values)
+    })
 }
 
 /// The addresses of the FMU states we have handed out and not yet freed: a handle is looked up

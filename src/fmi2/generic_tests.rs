@@ -249,3 +249,68 @@ fn integer_and_boolean_variables_are_set_read_and_kept_in_fmu_states() {
         fmi2FreeInstance(c);
     }
 }
+
+fn text(c: fmi2Component, r: u32) -> String {
+    let mut value: fmi2String = ptr::null();
+    // SAFETY: one reference, one value; the string lives until the next call on `c`.
+    unsafe {
+        assert_eq!(fmi2GetString(c, &r, 1, &mut value), fmi2OK);
+        std::ffi::CStr::from_ptr(value)
+            .to_string_lossy()
+            .into_owned()
+    }
+}
+
+#[test]
+fn string_variables_are_set_read_and_kept_in_fmu_states() {
+    let c = initialized(fmi2CoSimulation);
+    assert_eq!(text(c, vr::label), "ball", "the start value");
+    let red = c"red ball";
+    // SAFETY: every pointer points to as many values as passed; `c` is live throughout.
+    unsafe {
+        let mut state: fmi2FMUstate = ptr::null_mut();
+        assert_eq!(fmi2GetFMUstate(c, &mut state), fmi2OK);
+        // A tunable parameter may be set in Step Complete.
+        assert_eq!(fmi2SetString(c, &vr::label, 1, &red.as_ptr()), fmi2OK);
+        assert_eq!(text(c, vr::label), "red ball");
+        // Serialized and back, the String comes with the state.
+        let mut size = 0;
+        assert_eq!(fmi2SerializedFMUstateSize(c, state, &mut size), fmi2OK);
+        let mut bytes = vec![0 as fmi2Byte; size];
+        assert_eq!(
+            fmi2SerializeFMUstate(c, state, bytes.as_mut_ptr(), size),
+            fmi2OK
+        );
+        let mut restored: fmi2FMUstate = ptr::null_mut();
+        assert_eq!(
+            fmi2DeSerializeFMUstate(c, bytes.as_ptr(), size, &mut restored),
+            fmi2OK
+        );
+        assert_eq!(fmi2SetFMUstate(c, restored), fmi2OK);
+        assert_eq!(text(c, vr::label), "ball");
+        // A truncated String section is refused.
+        let mut cut: fmi2FMUstate = ptr::null_mut();
+        assert_eq!(
+            fmi2DeSerializeFMUstate(c, bytes.as_ptr(), size - 9, &mut cut),
+            fmi2Error
+        );
+        assert_eq!(fmi2FreeFMUstate(c, &mut state), fmi2OK);
+        assert_eq!(fmi2FreeFMUstate(c, &mut restored), fmi2OK);
+        fmi2FreeInstance(c);
+    }
+    let c = initialized(fmi2CoSimulation);
+    // SAFETY: as above.
+    unsafe {
+        // A NULL string, and a String reference through the Real functions, are refused.
+        let null: fmi2String = ptr::null();
+        assert_eq!(fmi2SetString(c, &vr::label, 1, &null), fmi2Error);
+        fmi2FreeInstance(c);
+    }
+    let c = initialized(fmi2CoSimulation);
+    let mut x = 0.0;
+    // SAFETY: as above.
+    unsafe {
+        assert_eq!(fmi2GetReal(c, &vr::label, 1, &mut x), fmi2Error);
+        fmi2FreeInstance(c);
+    }
+}

@@ -154,6 +154,8 @@ pub struct Instance {
     stop_time: Option<f64>,
     time: f64,
     terminated: bool,
+    /// The strings the last `fmi2GetString` handed out: they live until the next call.
+    strings_out: Vec<std::ffi::CString>,
 }
 
 impl Drop for Instance {
@@ -180,6 +182,7 @@ impl Instance {
             stop_time: None,
             time: 0.0,
             terminated: false,
+            strings_out: Vec::new(),
         }
     }
 
@@ -571,6 +574,45 @@ impl Instance {
         }
     }
 
+    /// `fmi2GetString`: the declared String variables, from the model's hooks. The pointers stay
+    /// valid until the next call on this instance (FMI 2.0, 2.1.7).
+    pub fn get_string(&mut self, vrs: &[u32], values: &mut [fmi2String]) -> fmi2Status {
+        self.answering(|i| {
+            const F: &str = "fmi2GetString";
+            i.check_typed_access(F, allowed::GET, VariableKind::String, vrs)?;
+            let clock = i.clock();
+            let mut texts = Vec::with_capacity(vrs.len());
+            for vr in vrs {
+                let variable = i.variable_of(F, *vr, VariableKind::String)?;
+                let text = i
+                    .model
+                    .get_string(*vr, &clock)
+                    .map_err(|m| Refusal::new(F, format!("{}: {m}", variable.name)))?;
+                texts.push(super::logger::c_string(&text));
+            }
+            i.strings_out = texts;
+            for (out, text) in values.iter_mut().zip(&i.strings_out) {
+                *out = text.as_ptr();
+            }
+            Ok(fmi2OK)
+        })
+    }
+
+    /// `fmi2SetString`: all checked first, so that a refused call changes nothing.
+    pub fn set_string(&mut self, vrs: &[u32], values: &[String]) -> fmi2Status {
+        self.answering(|i| {
+            const F: &str = "fmi2SetString";
+            i.check_typed_access(F, allowed::SET, VariableKind::String, vrs)?;
+            for vr in vrs {
+                i.check_settable(F, *vr, VariableKind::String)?;
+            }
+            for (vr, value) in vrs.iter().zip(values) {
+                i.model.set_string(*vr, value);
+            }
+            Ok(fmi2OK)
+        })
+    }
+
     /// String access, and Integer or Boolean access to a model without such variables: any
     /// reference is unknown (and zero references are fine).
     pub fn access_non_real(&mut self, function: &str, allowed: u8, vrs: &[u32]) -> fmi2Status {
@@ -938,6 +980,7 @@ impl Instance {
                 time: i.time,
                 terminated: i.terminated,
                 model: i.model.save_state(),
+                strings: i.model.values().strings(),
             };
             match slot {
                 Some(existing) => **existing = saved,
@@ -979,7 +1022,9 @@ impl Instance {
                 saved.interface, self.interface
             ));
         }
-        if saved.model.len() != self.model.state_len() {
+        if saved.model.len() != self.model.state_len()
+            || saved.strings.len() != self.model.values().strings().len()
+        {
             return Err("the FMU state has the wrong size for this model".into());
         }
         Ok(())
@@ -992,6 +1037,7 @@ impl Instance {
         self.time = saved.time;
         self.terminated = saved.terminated;
         self.model.restore_state(&saved.model);
+        self.model.values_mut().restore_strings(&saved.strings);
     }
 
     /// `fmi2DeSerializeFMUstate`: parses and checks a serialized state for this model, including
@@ -1006,10 +1052,12 @@ impl Instance {
             self.info.guid,
             self.interface,
             self.model.state_len(),
+            self.model.values().strings().len(),
         )
         .and_then(|saved| {
             let mut scratch = (self.create)();
             scratch.restore_state(&saved.model);
+            scratch.values_mut().restore_strings(&saved.strings);
             if scratch.save_state() != saved.model {
                 return Err(
                     "the serialized state holds a value its variable cannot take (an Integer that is not an integer, a Boolean that is not 0 or 1)".into(),
@@ -1053,6 +1101,8 @@ pub struct SavedState {
     time: f64,
     terminated: bool,
     model: Vec<f64>,
+    /// The model's String values (none for a model without String variables).
+    strings: Vec<String>,
 }
 
 impl Drop for SavedState {
@@ -1076,6 +1126,7 @@ impl Drop for SavedState {
 /// time        f64
 /// terminated  u8
 /// model       u32 n + n f64
+/// strings     u32 n + n (u32 m + m bytes of UTF-8), only for a model with String variables
 /// checksum    u64       FNV-1a of every byte before it
 /// ```
 /// All numbers little-endian.
@@ -1124,13 +1175,37 @@ impl SavedState {
         for v in &self.model {
             out.extend_from_slice(&v.to_le_bytes());
         }
+        if !self.strings.is_empty() {
+            out.extend_from_slice(&(self.strings.len() as u32).to_le_bytes());
+            for text in &self.strings {
+                out.extend_from_slice(&(text.len() as u32).to_le_bytes());
+                out.extend_from_slice(text.as_bytes());
+            }
+        }
         let checksum = fnv1a(&out);
         out.extend_from_slice(&checksum.to_le_bytes());
         out
     }
 
     pub fn serialized_size(&self) -> usize {
-        8 + 4 + 4 + self.guid.len() + 1 + 1 + 8 + 1 + 8 + 8 + 1 + 4 + 8 * self.model.len() + 8
+        let strings: usize = match self.strings.len() {
+            0 => 0,
+            _ => 4 + self.strings.iter().map(|t| 4 + t.len()).sum::<usize>(),
+        };
+        8 + 4
+            + 4
+            + self.guid.len()
+            + 1
+            + 1
+            + 8
+            + 1
+            + 8
+            + 8
+            + 1
+            + 4
+            + 8 * self.model.len()
+            + strings
+            + 8
     }
 
     /// Parses a serialized state meant for an instance of the model with `guid`, of
@@ -1140,6 +1215,7 @@ impl SavedState {
         guid: &'static str,
         interface: Interface,
         model_len: usize,
+        string_count: usize,
     ) -> Result<SavedState, String> {
         let mut reader = Reader { bytes, at: 0 };
         if reader.take(8)? != SERIAL_MAGIC {
@@ -1197,6 +1273,21 @@ impl SavedState {
         for _ in 0..n {
             model.push(reader.f64()?);
         }
+        let mut strings = Vec::with_capacity(string_count);
+        if string_count > 0 {
+            let n = reader.u32()? as usize;
+            if n != string_count {
+                return Err(format!(
+                    "the FMU state holds {n} String values, this model has {string_count}"
+                ));
+            }
+            for _ in 0..n {
+                let len = reader.u32()? as usize;
+                let text = std::str::from_utf8(reader.take(len)?)
+                    .map_err(|_| "a String value of the FMU state is not UTF-8".to_string())?;
+                strings.push(text.to_string());
+            }
+        }
         let body = reader.at;
         let checksum = u64::from_le_bytes(reader.array()?);
         if reader.at != bytes.len() {
@@ -1228,6 +1319,7 @@ impl SavedState {
             time,
             terminated: terminated == 1,
             model,
+            strings,
         })
     }
 }

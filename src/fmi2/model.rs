@@ -47,6 +47,14 @@ pub trait ValueArray {
     fn get_boolean(&self, vr: u32) -> Option<bool>;
     /// Sets Boolean variable `vr`; `false` for any other reference.
     fn set_boolean(&mut self, vr: u32, value: bool) -> bool;
+    /// The String variable `vr`, `None` for any other reference.
+    fn get_string(&self, vr: u32) -> Option<&str>;
+    /// Sets String variable `vr`; `false` for any other reference.
+    fn set_string(&mut self, vr: u32, value: &str) -> bool;
+    /// The String values in value-reference order (an FMU state keeps them beside the numbers).
+    fn strings(&self) -> Vec<String>;
+    /// Restores [`ValueArray::strings`]; `false` (nothing changed) for another number of them.
+    fn restore_strings(&mut self, strings: &[String]) -> bool;
 }
 
 /// What `fmi2NewDiscreteStates` reports after the model updated its discrete states.
@@ -124,6 +132,19 @@ pub trait Model {
     /// Stores `value` for Boolean variable `vr` (known to be one and settable now).
     fn set_boolean(&mut self, vr: u32, value: bool) {
         self.values_mut().set_boolean(vr, value);
+    }
+
+    /// The String variable `vr` (known to be one) at `clock`; by default its stored value.
+    fn get_string(&mut self, vr: u32, _clock: &Clock) -> Result<String, ModelError> {
+        self.values()
+            .get_string(vr)
+            .map(str::to_string)
+            .ok_or_else(|| format!("unknown value reference {vr}").into())
+    }
+
+    /// Stores `value` for String variable `vr` (known to be one and settable now).
+    fn set_string(&mut self, vr: u32, value: &str) {
+        self.values_mut().set_string(vr, value);
     }
 
     /// Model Exchange: the event indicators at `clock` into `out` (as many as the description's

@@ -33,6 +33,7 @@ pub enum VariableKind {
     Real,
     Integer,
     Boolean,
+    String,
 }
 
 impl VariableKind {
@@ -42,6 +43,7 @@ impl VariableKind {
             VariableKind::Real => "Real",
             VariableKind::Integer => "Integer",
             VariableKind::Boolean => "Boolean",
+            VariableKind::String => "String",
         }
     }
 }
@@ -60,7 +62,8 @@ pub fn boolean_of(x: f64) -> Option<bool> {
     }
 }
 
-/// One `ScalarVariable`. A Boolean start is 0 or 1, an Integer start its exact value.
+/// One `ScalarVariable`. A Boolean start is 0 or 1, an Integer start its exact value; a String
+/// start is not a number (`None` here; the generated `Values::default` holds it).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VariableInfo {
     pub name: &'static str,

@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- A model for the library's own tests, never shipped: a ball bouncing on the floor, the
      generic paths of the FMI layer that the pendulum FMUs do not take (an event indicator,
-     discrete states, Integer and Boolean variables, a nominal other than 1). -->
+     discrete states, Integer, Boolean and String variables, a nominal other than 1). -->
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="BouncingBall"
@@ -32,7 +32,8 @@
     <!-- 9 --><ScalarVariable name="max_bounces" valueReference="8" causality="parameter" variability="fixed" initial="exact" description="After this many bounces the ball rests"><Integer start="3"/></ScalarVariable>
     <!-- 10 --><ScalarVariable name="frozen" valueReference="9" causality="input" variability="discrete" description="While true the ball does not move"><Boolean start="false"/></ScalarVariable>
     <!-- 11 --><ScalarVariable name="resting" valueReference="10" causality="output" variability="discrete" initial="exact" description="The ball rests on the floor"><Boolean start="false"/></ScalarVariable>
-    <!-- 12 --><ScalarVariable name="time" valueReference="11" causality="independent" variability="continuous"><Real unit="s"/></ScalarVariable>
+    <!-- 12 --><ScalarVariable name="label" valueReference="11" causality="parameter" variability="tunable" initial="exact" description="A name for the ball"><String start="ball"/></ScalarVariable>
+    <!-- 13 --><ScalarVariable name="time" valueReference="12" causality="independent" variability="continuous"><Real unit="s"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
