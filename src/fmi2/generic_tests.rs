@@ -222,18 +222,7 @@ fn integer_and_boolean_variables_are_set_read_and_kept_in_fmu_states() {
         assert_eq!(fmi2DoStep(c, 0.5, 0.5, fmi2True), fmi2OK);
         assert_eq!(real(c, vr::h), h);
         // Serialized and back: the Integer and Boolean values come with the state.
-        let mut size = 0;
-        assert_eq!(fmi2SerializedFMUstateSize(c, state, &mut size), fmi2OK);
-        let mut bytes = vec![0 as fmi2Byte; size];
-        assert_eq!(
-            fmi2SerializeFMUstate(c, state, bytes.as_mut_ptr(), size),
-            fmi2OK
-        );
-        let mut restored: fmi2FMUstate = ptr::null_mut();
-        assert_eq!(
-            fmi2DeSerializeFMUstate(c, bytes.as_ptr(), size, &mut restored),
-            fmi2OK
-        );
+        let (_, mut restored) = serialized_and_back(c, state);
         assert_eq!(fmi2SetFMUstate(c, restored), fmi2OK);
         assert!(!boolean(c, vr::frozen));
         assert_eq!(integer(c, vr::bounces), 1);
@@ -247,6 +236,32 @@ fn integer_and_boolean_variables_are_set_read_and_kept_in_fmu_states() {
         assert_eq!(fmi2FreeFMUstate(c, &mut state), fmi2OK);
         assert_eq!(fmi2FreeFMUstate(c, &mut restored), fmi2OK);
         fmi2FreeInstance(c);
+    }
+}
+
+/// `state` serialized, and deserialized again: the bytes and the new state (to be freed).
+///
+/// # Safety
+/// `c` is a live instance and `state` a live state of it.
+unsafe fn serialized_and_back(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+) -> (Vec<fmi2Byte>, fmi2FMUstate) {
+    let mut size = 0;
+    let mut restored: fmi2FMUstate = ptr::null_mut();
+    // SAFETY: per this function's contract; every buffer has the size passed.
+    unsafe {
+        assert_eq!(fmi2SerializedFMUstateSize(c, state, &mut size), fmi2OK);
+        let mut bytes = vec![0 as fmi2Byte; size];
+        assert_eq!(
+            fmi2SerializeFMUstate(c, state, bytes.as_mut_ptr(), size),
+            fmi2OK
+        );
+        assert_eq!(
+            fmi2DeSerializeFMUstate(c, bytes.as_ptr(), size, &mut restored),
+            fmi2OK
+        );
+        (bytes, restored)
     }
 }
 
@@ -274,24 +289,13 @@ fn string_variables_are_set_read_and_kept_in_fmu_states() {
         assert_eq!(fmi2SetString(c, &vr::label, 1, &red.as_ptr()), fmi2OK);
         assert_eq!(text(c, vr::label), "red ball");
         // Serialized and back, the String comes with the state.
-        let mut size = 0;
-        assert_eq!(fmi2SerializedFMUstateSize(c, state, &mut size), fmi2OK);
-        let mut bytes = vec![0 as fmi2Byte; size];
-        assert_eq!(
-            fmi2SerializeFMUstate(c, state, bytes.as_mut_ptr(), size),
-            fmi2OK
-        );
-        let mut restored: fmi2FMUstate = ptr::null_mut();
-        assert_eq!(
-            fmi2DeSerializeFMUstate(c, bytes.as_ptr(), size, &mut restored),
-            fmi2OK
-        );
+        let (bytes, mut restored) = serialized_and_back(c, state);
         assert_eq!(fmi2SetFMUstate(c, restored), fmi2OK);
         assert_eq!(text(c, vr::label), "ball");
         // A truncated String section is refused.
         let mut cut: fmi2FMUstate = ptr::null_mut();
         assert_eq!(
-            fmi2DeSerializeFMUstate(c, bytes.as_ptr(), size - 9, &mut cut),
+            fmi2DeSerializeFMUstate(c, bytes.as_ptr(), bytes.len() - 9, &mut cut),
             fmi2Error
         );
         assert_eq!(fmi2FreeFMUstate(c, &mut state), fmi2OK);
