@@ -79,11 +79,7 @@ fn model_description_agrees_with_the_generated_code() {
         );
 
         let xml_vars = model.variables();
-        let code_vars = match model {
-            Model::InvertedPendulum => inverted_pendulum::VARIABLES,
-            Model::LqrController => lqr_controller::VARIABLES,
-            Model::InvertedPendulumLqr => inverted_pendulum_lqr::VARIABLES,
-        };
+        let code_vars = model.info().variables;
         assert_eq!(
             xml_vars.len(),
             code_vars.len(),
@@ -265,7 +261,7 @@ fn start_values_read_back_in_initialization_mode() {
     }
 }
 
-/// The calculated outputs in Initialization Mode, against MODEL.md's formulas and gains.
+/// The calculated outputs in Initialization Mode, against docs/model.md's formulas and gains.
 #[test]
 fn calculated_outputs_in_initialization_mode() {
     // Example 1: E = m g l cos(0.1), the cart and pendulum at rest.

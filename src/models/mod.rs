@@ -1,37 +1,26 @@
-//! The three FMUs, each a handful of hooks over [`crate::physics`] and the variables generated
-//! from `modelDescription/*.xml`.
+//! The FMUs, each a handful of hooks over [`crate::physics`] and the variables generated from
+//! `modelDescription/*.xml`: a model is its XML, its documentation page beside it and its hooks
+//! file here (see the README, "Adding a model").
 
-pub mod closed_loop;
-pub mod controller;
 pub mod documentation;
-pub mod pendulum;
 
-mod generated {
-    include!(concat!(env!("OUT_DIR"), "/model_descriptions.rs"));
+// One module per `modelDescription/<Model>.xml`, named in snake case (`inverted_pendulum`): its
+// generated variables, start values and `INFO`, with the model's hooks (`src/models/<model>.rs`)
+// as a child module whose items it re-exports; then `REGISTRY` and `MODEL_IDENTIFIERS`.
+include!(concat!(env!("OUT_DIR"), "/model_descriptions.rs"));
+
+/// Models of the library's own tests, never shipped (`tests/models/`): they prove the FMI layer's
+/// generic paths (events, Integer and Boolean variables) that the shipped models do not take.
+#[cfg(test)]
+pub(crate) mod test_models {
+    include!(concat!(env!("OUT_DIR"), "/test_model_descriptions.rs"));
 }
-pub use generated::{inverted_pendulum, inverted_pendulum_lqr, lqr_controller};
 
 use crate::fmi2::ModelFactory;
 use crate::physics::cartpole::CartPole;
 use crate::physics::cartpole::State;
 use crate::physics::lqr::{design_gain_schedule, GainSchedule, LqrDesign};
 use crate::physics::rk2::{rk2_midpoint_step, VectorField};
-
-/// Every FMU this library serves; `fmi2Instantiate` picks one by GUID.
-pub static REGISTRY: &[ModelFactory] = &[
-    ModelFactory {
-        info: &inverted_pendulum::INFO,
-        create: || Box::new(pendulum::InvertedPendulum::default()),
-    },
-    ModelFactory {
-        info: &lqr_controller::INFO,
-        create: || Box::new(controller::LqrController::default()),
-    },
-    ModelFactory {
-        info: &inverted_pendulum_lqr::INFO,
-        create: || Box::new(closed_loop::InvertedPendulumLqr::default()),
-    },
-];
 
 /// The model of this identifier, if the library has it.
 pub fn find(model_identifier: &str) -> Option<&'static ModelFactory> {
@@ -88,17 +77,18 @@ pub fn substep_count(step: f64, h: f64) -> Result<usize, String> {
     Ok((crate::physics::ceil(ratio * (1.0 - 1e-9)) as usize).max(1))
 }
 
-/// Integrates `w` from `t` over `step` in [`substep_count`] equal RK2 substeps of `rhs`.
-/// If the state stops being finite, or `finite_outputs` says a value computed from it (energy,
-/// control force) overflows, `w` keeps the last good state and `Err` gives its time.
+/// Integrates `w` (any number of states) from `t` over `step` in [`substep_count`] equal RK2
+/// substeps of `rhs`. If the state stops being finite, or `finite_outputs` says a value computed
+/// from it (energy, control force) overflows, `w` keeps the last good state and `Err` gives its
+/// time.
 #[inline(always)]
-pub fn integrate_step(
-    w: &mut State,
+pub fn integrate_step<const N: usize>(
+    w: &mut [f64; N],
     t: f64,
     step: f64,
     h: f64,
-    rhs: &mut impl VectorField<4>,
-    finite_outputs: impl Fn(f64, &State) -> bool,
+    rhs: &mut impl VectorField<N>,
+    finite_outputs: impl Fn(f64, &[f64; N]) -> bool,
 ) -> Result<Result<(), f64>, String> {
     let n = substep_count(step, h)?;
     let dt = if n == 1 { step } else { step / n as f64 };
@@ -114,6 +104,21 @@ pub fn integrate_step(
     Ok(Ok(()))
 }
 
+/// The hooks that hand the FMI layer a model's generated values (a model with a field `values`),
+/// from which FMU states are saved and restored by default.
+macro_rules! value_hooks {
+    () => {
+        fn values(&self) -> &dyn $crate::fmi2::ValueArray {
+            &self.values
+        }
+
+        fn values_mut(&mut self) -> &mut dyn $crate::fmi2::ValueArray {
+            &mut self.values
+        }
+    };
+}
+pub(crate) use value_hooks;
+
 /// The controller's gain schedule, designed when first needed and again whenever the values it
 /// depends on (plant, design, start time) differ from those it was designed for.
 #[derive(Default)]
@@ -121,8 +126,8 @@ pub struct GainCache {
     /// The plant, design and start time the schedule was designed for.
     designed_for: Option<(CartPole, LqrDesign, f64)>,
     /// Whether no value the key is made of can have changed since the key was last compared: the
-    /// model calls [`GainCache::values_changed`] whenever it sets values or its start time, so that
-    /// the step path skips the comparison.
+    /// model calls [`GainCache::values_changed`] whenever it sets values, so that the step path
+    /// compares the start time alone (the FMI layer's clock, passed in).
     verified: bool,
     schedule: Option<GainSchedule>,
     /// Whether the one beyond-the-horizon warning has been given (part of the model's state).
@@ -135,8 +140,9 @@ impl GainCache {
         plant: &CartPole,
         design: &LqrDesign,
         start_time: f64,
-    ) -> Result<&GainSchedule, String> {
-        if self.verified && self.schedule.is_some() {
+    ) -> Result<&GainSchedule, crate::fmi2::ModelError> {
+        let same_start = self.designed_for.is_some_and(|(_, _, t0)| t0 == start_time);
+        if self.verified && same_start && self.schedule.is_some() {
             // Tests run unoptimised: there, a change the model did not report is caught here.
             debug_assert_eq!(
                 self.designed_for,
@@ -146,25 +152,24 @@ impl GainCache {
             return self
                 .schedule
                 .as_ref()
-                .ok_or_else(|| "no gain schedule".to_string());
+                .ok_or_else(|| "no gain schedule".into());
         }
         self.verified = false;
         let key = (*plant, *design, start_time);
         if self.designed_for != Some(key) || self.schedule.is_none() {
             self.schedule = None;
             self.designed_for = None;
-            let schedule =
-                design_gain_schedule(plant, design, start_time).map_err(|e| e.to_string())?;
+            let schedule = design_gain_schedule(plant, design, start_time)?;
             self.schedule = Some(schedule);
             self.designed_for = Some(key);
         }
         self.verified = true;
         self.schedule
             .as_ref()
-            .ok_or_else(|| "no gain schedule".to_string())
+            .ok_or_else(|| "no gain schedule".into())
     }
 
-    /// To be called whenever the model's values or start time may have changed.
+    /// To be called whenever the model's values may have changed.
     pub fn values_changed(&mut self) {
         self.verified = false;
     }
@@ -180,43 +185,6 @@ impl GainCache {
             "t = {time:.6e} is beyond the end of the finite LQR horizon (t = {end:.6e}): the controller holds the terminal gain K(T) from now on"
         ))
     }
-}
-
-/// The FMU state of a controller model: its values, then start time, time and the warning flag.
-pub fn save_controller_state(
-    values: &[f64],
-    start_time: f64,
-    time: f64,
-    gain: &GainCache,
-) -> Vec<f64> {
-    let mut state = values.to_vec();
-    state.extend([
-        start_time,
-        time,
-        f64::from(u8::from(gain.warned_beyond_horizon)),
-    ]);
-    state
-}
-
-/// The scalars [`save_controller_state`] appends: (start time, time, warned).
-pub const CONTROLLER_STATE_SCALARS: usize = 3;
-
-/// Restores what [`save_controller_state`] saved: sets the scalars and gives back the `N`
-/// values, or `None` (and changes nothing) for a state of another length.
-pub fn restore_controller_state<const N: usize>(
-    state: &[f64],
-    start_time: &mut f64,
-    time: &mut f64,
-    gain: &mut GainCache,
-) -> Option<[f64; N]> {
-    let (values, scalars) = state.split_at_checked(N)?;
-    let (values, [start, now, warned]) = (values.try_into().ok()?, scalars) else {
-        return None;
-    };
-    (*start_time, *time) = (*start, *now);
-    gain.warned_beyond_horizon = *warned != 0.0;
-    gain.values_changed();
-    Some(values)
 }
 
 /// The position of `vr` in `list` (a model's continuous states or their derivatives).
@@ -252,33 +220,20 @@ macro_rules! state_of {
 }
 pub(crate) use state_of;
 
-/// The FMU-state hooks of a controller model (one with fields `values`, `start_time`, `time`
-/// and `gain`): its values, then the scalars of [`save_controller_state`].
+/// The FMU-state hooks of a controller model (one with a field `gain`): beyond its values, the
+/// one-warning flag; a restored model re-checks its gain schedule.
 macro_rules! controller_state_hooks {
     () => {
-        fn save_state(&self) -> Vec<f64> {
-            $crate::models::save_controller_state(
-                &self.values.to_array(),
-                self.start_time,
-                self.time,
-                &self.gain,
-            )
+        fn extra_state(&self) -> Vec<f64> {
+            vec![f64::from(u8::from(self.gain.warned_beyond_horizon))]
         }
 
-        fn restore_state(&mut self, state: &[f64]) {
-            let restored = $crate::models::restore_controller_state::<{ Values::COUNT }>(
-                state,
-                &mut self.start_time,
-                &mut self.time,
-                &mut self.gain,
-            );
-            if let Some(values) = restored {
-                self.values = Values::from_array(&values);
-            }
+        fn restore_extra_state(&mut self, extra: &[f64]) {
+            self.gain.warned_beyond_horizon = extra.first().is_some_and(|w| *w != 0.0);
         }
 
-        fn state_len(&self) -> usize {
-            Values::COUNT + $crate::models::CONTROLLER_STATE_SCALARS
+        fn values_restored(&mut self) {
+            self.gain.values_changed();
         }
     };
 }
@@ -337,6 +292,92 @@ mod tests {
         };
         assert!(last > 0.0 && last < 2.0);
         assert!(w.iter().all(|x| x.is_finite()));
+    }
+
+    /// The one list of models: the registry is `modelDescription/*.xml`, sorted by name (the rule
+    /// the Python tests follow too, reading the directory themselves).
+    #[test]
+    fn the_registry_is_the_model_description_directory() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("modelDescription");
+        let mut on_disk: Vec<String> = std::fs::read_dir(&dir)
+            .expect("modelDescription/")
+            .map(|e| e.expect("entry").path())
+            .filter(|p| p.extension().is_some_and(|e| e == "xml"))
+            .map(|p| p.file_stem().expect("stem").to_string_lossy().into_owned())
+            .collect();
+        on_disk.sort();
+        assert_eq!(MODEL_IDENTIFIERS, on_disk.as_slice());
+        let registered: Vec<&str> = REGISTRY.iter().map(|f| f.info.model_identifier).collect();
+        assert_eq!(registered, MODEL_IDENTIFIERS);
+        for (i, a) in REGISTRY.iter().enumerate() {
+            assert!(
+                a.info.documentation_html.contains("<h2>"),
+                "{}",
+                a.info.model_identifier
+            );
+            for b in &REGISTRY[i + 1..] {
+                assert_ne!(a.info.documentation_html, b.info.documentation_html);
+            }
+        }
+    }
+
+    /// The model files are compiled through a generated `#[path]` module, which `cargo fmt` does
+    /// not follow: they are checked here instead.
+    #[test]
+    fn the_model_files_are_formatted() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let mut files: Vec<std::path::PathBuf> = MODEL_IDENTIFIERS
+            .iter()
+            .map(|m| {
+                root.join("src/models")
+                    .join(format!("{}.rs", snake_case_of(m)))
+            })
+            .collect();
+        // The test models' hooks too.
+        let test_models = std::fs::read_dir(root.join("tests/models")).expect("tests/models/");
+        files.extend(
+            test_models
+                .map(|e| e.expect("entry").path())
+                .filter(|p| p.extension().is_some_and(|e| e == "rs")),
+        );
+        let run = std::process::Command::new("rustfmt")
+            .args(["--check", "--edition", "2021"])
+            .args(&files)
+            .output()
+            .expect("rustfmt (rustup component add rustfmt)");
+        assert!(
+            run.status.success(),
+            "run `rustfmt --edition 2021 src/models/*.rs`:\n{}",
+            String::from_utf8_lossy(&run.stdout)
+        );
+    }
+
+    /// `InvertedPendulumLqr` -> `inverted_pendulum_lqr`, as build.rs names the modules and files.
+    fn snake_case_of(model: &str) -> String {
+        let mut out = String::new();
+        for (i, c) in model.chars().enumerate() {
+            if c.is_ascii_uppercase() && i > 0 {
+                out.push('_');
+            }
+            out.push(c.to_ascii_lowercase());
+        }
+        out
+    }
+
+    /// The shipped descriptions are a contract (names, value references, defaults): the GUID is a
+    /// hash of the source, so these pin the XML of each FMU byte for byte.
+    #[test]
+    fn the_shipped_model_descriptions_are_unchanged() {
+        for (model, guid) in [
+            ("InvertedPendulum", "{f40f863b-7d72-01c6-1a82-f5604161e9e3}"),
+            ("LqrController", "{4e6e68aa-8e7d-0b7e-e39c-5a772e60f02a}"),
+            (
+                "InvertedPendulumLqr",
+                "{ca3dca2c-0e43-6def-264b-db61508b888d}",
+            ),
+        ] {
+            assert_eq!(find(model).map(|f| f.info.guid), Some(guid), "{model}");
+        }
     }
 
     #[test]

@@ -33,6 +33,8 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
 
+// For the model-specific tests (not every test binary uses them).
+#[allow(unused_imports)]
 pub use pendulum_fmu::models::{inverted_pendulum, inverted_pendulum_lqr, lqr_controller};
 
 // ---------------------------------------------------------------------------------------------
@@ -518,44 +520,61 @@ pub fn callbacks(env: fmi2ComponentEnvironment) -> fmi2CallbackFunctions {
 }
 
 // ---------------------------------------------------------------------------------------------
-// The three models.
+// The models: one per `modelDescription/*.xml`, from the list build.rs generates.
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Model {
-    InvertedPendulum,
-    LqrController,
-    InvertedPendulumLqr,
+/// One model of the library, by identifier. The named ones are those model-specific tests use; the
+/// tests that hold for every model iterate [`MODELS`], so a new model is tested the day it is added.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub struct Model {
+    identifier: &'static str,
 }
 
-pub const MODELS: [Model; 3] = [
-    Model::InvertedPendulum,
-    Model::LqrController,
-    Model::InvertedPendulumLqr,
-];
+impl std::fmt::Debug for Model {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.identifier)
+    }
+}
+
+/// Every model the library serves, in registry order.
+pub const MODELS: [Model; pendulum_fmu::models::MODEL_IDENTIFIERS.len()] = {
+    let ids = pendulum_fmu::models::MODEL_IDENTIFIERS;
+    let mut models = [Model { identifier: "" }; pendulum_fmu::models::MODEL_IDENTIFIERS.len()];
+    let mut i = 0;
+    while i < ids.len() {
+        models[i] = Model { identifier: ids[i] };
+        i += 1;
+    }
+    models
+};
 
 impl Model {
+    pub const InvertedPendulum: Model = Model {
+        identifier: "InvertedPendulum",
+    };
+    pub const LqrController: Model = Model {
+        identifier: "LqrController",
+    };
+    pub const InvertedPendulumLqr: Model = Model {
+        identifier: "InvertedPendulumLqr",
+    };
+
     pub fn identifier(self) -> &'static str {
-        match self {
-            Model::InvertedPendulum => "InvertedPendulum",
-            Model::LqrController => "LqrController",
-            Model::InvertedPendulumLqr => "InvertedPendulumLqr",
-        }
+        self.identifier
+    }
+
+    /// What the library knows of this model (its generated `INFO`).
+    pub fn info(self) -> &'static pendulum_fmu::fmi2::ModelInfo {
+        pendulum_fmu::models::find(self.identifier)
+            .unwrap_or_else(|| panic!("the library has no model {}", self.identifier))
+            .info
     }
 
     pub fn guid(self) -> &'static str {
-        match self {
-            Model::InvertedPendulum => inverted_pendulum::GUID,
-            Model::LqrController => lqr_controller::GUID,
-            Model::InvertedPendulumLqr => inverted_pendulum_lqr::GUID,
-        }
+        self.info().guid
     }
 
     pub fn xml(self) -> &'static str {
-        match self {
-            Model::InvertedPendulum => inverted_pendulum::MODEL_DESCRIPTION_XML,
-            Model::LqrController => lqr_controller::MODEL_DESCRIPTION_XML,
-            Model::InvertedPendulumLqr => inverted_pendulum_lqr::MODEL_DESCRIPTION_XML,
-        }
+        self.info().model_description_xml
     }
 
     /// The variables as the model description declares them (hand-parsed from the XML).
@@ -1047,7 +1066,7 @@ pub fn instantiate_raw(
 }
 
 // ---------------------------------------------------------------------------------------------
-// Reference physics, written from MODEL.md (independent of src/physics).
+// Reference physics, written from docs/model.md (independent of src/physics).
 
 #[derive(Clone, Copy, Debug)]
 pub struct Plant {
@@ -1060,7 +1079,7 @@ pub struct Plant {
     pub b: f64,
 }
 
-/// The paper's values (MODEL.md table), frictionless.
+/// The paper's values (docs/model.md table), frictionless.
 pub const PAPER: Plant = Plant {
     M: 0.5,
     m: 0.2,
@@ -1071,12 +1090,12 @@ pub const PAPER: Plant = Plant {
     b: 0.0,
 };
 
-/// MODEL.md's reference gains (u = -K w).
+/// docs/model.md's reference gains (u = -K w).
 pub const K_EXAMPLE_4: [f64; 4] = [-1.0, -1.933262, -20.68751, -3.949231];
 pub const K_EXAMPLE_3: [f64; 4] = [0.0, -1.0, -17.86601, -3.403505];
 
 impl Plant {
-    /// MODEL.md "Nonlinear plant", the accelerations solved.
+    /// docs/model.md "Nonlinear plant", the accelerations solved.
     pub fn rhs(&self, w: &[f64; 4], force: f64) -> [f64; 4] {
         let [_, xd, th, thd] = *w;
         let (m, l) = (self.m, self.l);
@@ -1093,7 +1112,7 @@ impl Plant {
         ]
     }
 
-    /// MODEL.md total mechanical energy.
+    /// docs/model.md total mechanical energy.
     pub fn energy(&self, w: &[f64; 4]) -> f64 {
         let [_, xd, th, thd] = *w;
         let (m, l) = (self.m, self.l);
@@ -1105,12 +1124,12 @@ impl Plant {
             + m * self.g * l * th.cos()
     }
 
-    /// MODEL.md horizontal momentum `S x_d + m l cos(th) th_d`.
+    /// docs/model.md horizontal momentum `S x_d + m l cos(th) th_d`.
     pub fn momentum(&self, w: &[f64; 4]) -> f64 {
         (self.M + self.m) * w[1] + self.m * self.l * w[2].cos() * w[3]
     }
 
-    /// MODEL.md linearisation `B = [0, J/p, 0, -m l/p]`.
+    /// docs/model.md linearisation `B = [0, J/p, 0, -m l/p]`.
     pub fn b_vector(&self) -> [f64; 4] {
         let (m, l) = (self.m, self.l);
         let j = self.I + m * l * l;
@@ -1118,7 +1137,7 @@ impl Plant {
         [0.0, j / p, 0.0, -m * l / p]
     }
 
-    /// MODEL.md linearisation A.
+    /// docs/model.md linearisation A.
     pub fn a_matrix(&self) -> [[f64; 4]; 4] {
         let (m, l) = (self.m, self.l);
         let j = self.I + m * l * l;
@@ -1142,7 +1161,7 @@ impl Plant {
         ]
     }
 
-    /// One explicit-midpoint RK2 step (MODEL.md "Simulation") with the force a function of the
+    /// One explicit-midpoint RK2 step (docs/model.md "Simulation") with the force a function of the
     /// stage state (a constant force, or a control law evaluated at every stage).
     pub fn rk2_step(&self, w: &[f64; 4], h: f64, force: &dyn Fn(&[f64; 4]) -> f64) -> [f64; 4] {
         let k1 = self.rhs(w, force(w));
@@ -1195,7 +1214,7 @@ pub fn names_word(text: &str, word: &str) -> bool {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Reference finite-horizon LQR, written from MODEL.md "LQR" (backward explicit-midpoint RK2 of the
+// Reference finite-horizon LQR, written from docs/model.md "LQR" (backward explicit-midpoint RK2 of the
 // Riccati differential equation), with plain 4x4 arrays.
 
 pub type Mat4 = [[f64; 4]; 4];
