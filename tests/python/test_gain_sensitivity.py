@@ -1,6 +1,6 @@
 """The LQR gain's exact derivatives (src/physics/sensitivity.rs, printed by the Rust example
 `lqr_sensitivity`) against central differences of python-control / scipy gains computed here
-from MODEL.md's linearisation (pendulum_ref.py): nothing on the reference side runs our code.
+from the linearisation of docs/model.md (pendulum_ref.py): nothing on the reference side runs our code.
 
 Infinite horizon: dK by r, the four q's and the seven plant parameters at two operating points.
 Finite horizon: dK(t_start) by r and q_theta against differences of scipy's DOP853 Riccati
