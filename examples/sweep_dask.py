@@ -1,105 +1,283 @@
-"""Run a pendulum-fmu sweep on a Dask cluster: each run is an fmpy simulation on a worker.
+"""Run a pendulum-fmu sweep on a Dask cluster, into the same CSV and map as `pendulum-fmu sweep`.
 
-The sweep's plan (FMU, settings, every point) comes from the Rust CLI, so presets are defined
-once; the results are written in the same CSV format as `pendulum-fmu sweep`, and the map is drawn
-by the same code (`pendulum-fmu sweep --from-csv`). The same script runs against a LocalCluster
-it starts itself (--workers N) or an existing scheduler (--scheduler tcp://HOST:8786).
+The sweep's plan (FMU, settings, every point) comes from the Rust CLI, so presets and the checks of
+a user's mistakes are defined once. The plan is cut into chunks of points; each chunk is one Dask
+task. Two engines run a chunk on a worker:
+
+  native (default)  our sweep binary runs the chunk (`pendulum-fmu sweep --points CHUNK.csv`):
+                    native speed; the worker needs Python and Dask only.
+  fmpy              one fmpy.simulate_fmu call per point (for checking, and for FMUs our master
+                    cannot run); the worker needs fmpy too.
+
+Nothing is shared but the scheduler: the client ships the FMU (and for `native` the sweep binary)
+through Dask, once per worker. A worker that dies mid-chunk costs a retry; a chunk that fails on
+every retry is written as `lost`, with the reason, never as a result. It runs against a
+LocalCluster it starts itself (--workers N) or an existing scheduler (--scheduler tcp://HOST:8786).
 
     cargo run --release -- export
-    python examples/sweep_dask.py --preset roa --grid 21 --workers 2 --output target/sweep/roa_dask.csv
+    python examples/sweep_dask.py --preset roa --grid 81 --workers 2 --map target/sweep/roa_dask.svg
+
+Every option not listed below is a `pendulum-fmu sweep` option (--preset, --grid, --fmu, --vary,
+--set, --samples, --stop-time, --step, --tol-theta, --tol-x).
 """
 
 import argparse
+import hashlib
 import json
 import math
+import os
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+COLUMNS = ["outcome", "t_end", "x_end", "theta_end", "message"]
+# A chunk that raised is run again this many times (Dask retries a chunk whose worker died on its
+# own, up to distributed.scheduler.allowed-failures = 3 times).
+RETRIES = 2
+# A chunk never holds fewer points than this: below it the per-chunk cost (one Dask task, about
+# 2 ms; starting the binary and unpacking the FMU, about 10 ms) is more than a tenth of the work
+# (a run takes about 0.7 ms). See chunk_size.
+MIN_CHUNK = 128
 
 
-def simulate_point(plan, point):
-    """One run on a worker: fmpy's simulate_fmu, classified as `pendulum-fmu sweep` does."""
+# ---- On a worker: only the standard library and Dask. ----
+
+def worker_dir(payload):
+    """The worker's copy of the shipped files, written once per worker (keyed by their digest)."""
+    from distributed import get_worker
+
+    folder = Path(get_worker().local_directory) / f"pendulum-sweep-{payload['digest']}"
+    if not folder.is_dir():
+        partial = Path(tempfile.mkdtemp(dir=folder.parent, prefix=".partial-"))
+        for name, data in payload["files"].items():
+            (partial / name).write_bytes(data)
+        if "pendulum-fmu" in payload["files"]:
+            (partial / "pendulum-fmu").chmod(0o755)
+        try:
+            partial.rename(folder)  # atomic: another task of this worker may have won the race
+        except OSError:
+            if not folder.is_dir():
+                raise
+    return folder
+
+
+def cell(value):
+    """A value as the Rust sweep writes it: shortest round-trip numbers, quoted text."""
+    if isinstance(value, str):
+        return '"' + value.replace("\n", " ").replace("\r", " ").replace('"', '""') + '"'
+    value = float(value)
+    if math.isnan(value):
+        return "NaN"
+    if math.isinf(value):
+        return "inf" if value > 0 else "-inf"
+    return repr(value)
+
+
+def sweep_options(settings):
+    """The plan's settings as `pendulum-fmu sweep` options (`--name=value`: negative numbers too)."""
+    options = [f"--{name.replace('_', '-')}={cell(settings[name])}" for name in ("stop_time", "step", "tol_theta", "tol_x")]
+    for name, value in settings["fixed"].items():
+        options += ["--set", f"{name}={cell(value)}"]
+    return options
+
+
+def native_chunk(payload, settings, points):
+    """One chunk on a worker: our sweep binary on exactly these points; its CSV rows, as text."""
+    from distributed import get_worker
+
+    folder = worker_dir(payload)
+    with tempfile.TemporaryDirectory(dir=folder.parent, prefix="chunk-") as tmp:
+        chunk, out = Path(tmp) / "points.csv", Path(tmp) / "runs.csv"
+        chunk.write_text("\n".join([",".join(cell(a) for a in settings["axes"])]
+                                   + [",".join(cell(v) for v in p) for p in points]) + "\n")
+        command = [str(folder / "pendulum-fmu"), "sweep", "--fmu", str(folder / payload["fmu_name"]),
+                   "--points", str(chunk), "--output", str(out),
+                   "--threads", str(get_worker().state.nthreads), *sweep_options(settings)]
+        run = subprocess.run(command, capture_output=True, text=True)
+        if run.returncode != 0:
+            raise RuntimeError(f"the sweep binary failed (exit status {run.returncode}): {run.stderr.strip()}")
+        lines = out.read_text().splitlines()[1:]
+    if len(lines) != len(points):
+        raise RuntimeError(f"the sweep binary wrote {len(lines)} runs for {len(points)} points")
+    return lines
+
+
+def fmpy_run(fmu, settings, point, model_description=None):
+    """One run with fmpy.simulate_fmu, classified as `pendulum-fmu sweep` does; the CSV row's values."""
     from fmpy import simulate_fmu
+    from fmpy.fmi1 import FMICallException
 
-    start_values = dict(plan["fixed"])
-    start_values.update(zip(plan["axes"], point))
-    stop = plan["stop_time"]
+    messages = []
+
+    def logger(component, instance, status, category, message):
+        if status >= 2:  # discard, error, fatal: the FMU's reason
+            messages.append(message.decode(errors="replace"))
+
+    start_values = dict(settings["fixed"])
+    start_values.update(zip(settings["axes"], point))
+    stop = settings["stop_time"]
+    nan = float("nan")
     try:
-        result = simulate_fmu(plan["fmu"], start_time=0.0, stop_time=stop, step_size=plan["step"],
-                              output_interval=plan["step"], start_values=start_values, output=["x", "theta"])
-        t_end, x_end, theta_end = (float(result[-1][k]) for k in ("time", "x", "theta"))
-        # fmpy ends a run early when a step is discarded with terminated = true (diverged).
-        failed = not math.isclose(t_end, stop, rel_tol=0, abs_tol=1e-9 * max(1.0, stop))
-    except Exception:  # an FMU error: recorded as diverged, the sweep goes on
-        t_end = x_end = theta_end = float("nan")
-        failed = True
-    if failed:
+        result = simulate_fmu(fmu, start_time=0.0, stop_time=stop, step_size=settings["step"],
+                              output_interval=settings["step"], start_values=start_values, output=["x", "theta"],
+                              logger=logger, model_description=model_description)
+    except FMICallException as e:  # refused before the first step, or a step that failed
+        refused = e.function != "fmi2DoStep"
+        return list(point) + ["refused" if refused else "diverged", nan, nan, nan, "; ".join(messages) or str(e)]
+    t_end, x_end, theta_end = (float(result[-1][k]) for k in ("time", "x", "theta"))
+    # fmpy ends a run early when a step is discarded with terminated = true (diverged).
+    if not math.isclose(t_end, stop, rel_tol=0, abs_tol=1e-9 * max(1.0, stop)):
         outcome = "diverged"
-    elif abs(theta_end) < plan["tol_theta"] and abs(x_end - plan["x_ref"]) < plan["tol_x"]:
+    elif abs(theta_end) < settings["tol_theta"] and abs(x_end - settings["x_ref"]) < settings["tol_x"]:
         outcome = "balanced"
     else:
         outcome = "fell"
-    return list(point) + [outcome, t_end, x_end, theta_end]
+    return list(point) + [outcome, t_end, x_end, theta_end, "; ".join(messages)]
+
+
+def fmpy_chunk(payload, settings, points):
+    """One chunk on a worker, one fmpy simulation per point (the FMU unpacked once per worker)."""
+    from fmpy import extract, read_model_description
+
+    fmu = worker_dir(payload) / payload["fmu_name"]
+    unzipped = fmu.with_suffix("")
+    if not unzipped.is_dir():
+        extract(str(fmu), unzipdir=str(unzipped))
+    description = read_model_description(str(unzipped))
+    return [",".join(cell(v) for v in fmpy_run(str(unzipped), settings, p, description)) for p in points]
+
+
+ENGINES = {"native": native_chunk, "fmpy": fmpy_chunk}
+
+
+# ---- On the client. ----
+
+def chunk_size(n_points, n_workers):
+    """Points per chunk: four chunks per worker thread, so that the last chunks of the sweep balance
+    the load (the slowest worker finishes about a quarter of its share after the others), but
+    never fewer than MIN_CHUNK points, so that the per-chunk cost stays under a tenth."""
+    return max(MIN_CHUNK, math.ceil(n_points / (4 * max(1, n_workers))))
+
+
+def payload_of(plan, engine, cli):
+    """What a worker needs, as bytes: the FMU, and for the native engine our sweep binary."""
+    fmu = Path(plan["fmu"])
+    files = {fmu.name: fmu.read_bytes()}
+    if engine == "native":
+        files["pendulum-fmu"] = Path(cli).read_bytes()
+    digest = hashlib.sha256(b"".join(hashlib.sha256(files[n]).digest() for n in sorted(files))).hexdigest()[:16]
+    return {"digest": digest, "fmu_name": fmu.name, "files": files}
+
+
+def lost_rows(plan, points, reason):
+    nan = float("nan")
+    return [",".join(cell(v) for v in list(p) + ["lost", nan, nan, nan, reason]) for p in points]
+
+
+def run_sweep(client, plan, engine="native", cli=None, chunk=None):
+    """The sweep's CSV rows (text, in plan order) run on the client's cluster."""
+    workers = sum(client.nthreads().values())
+    size = chunk or chunk_size(len(plan["points"]), workers)
+    settings = {k: plan[k] for k in ("axes", "fixed", "stop_time", "step", "tol_theta", "tol_x", "x_ref")}
+    [payload] = client.scatter([payload_of(plan, engine, cli)], broadcast=True)
+    chunks = [plan["points"][i:i + size] for i in range(0, len(plan["points"]), size)]
+    futures = [client.submit(ENGINES[engine], payload, settings, c, pure=False, retries=RETRIES) for c in chunks]
+    rows = []
+    for points, future in zip(chunks, futures):
+        try:
+            rows += future.result()
+        except Exception as e:  # failed on every retry (or every worker that ran it died): lost
+            rows += lost_rows(plan, points, f"{type(e).__name__}: {e}")
+    return rows
 
 
 def write_csv(plan, rows, path):
     path.parent.mkdir(parents=True, exist_ok=True)
-    header = ",".join(f'"{n}"' for n in plan["axes"] + ["outcome", "t_end", "x_end", "theta_end"])
-    lines = [header] + [",".join(v if isinstance(v, str) else repr(float(v)) for v in row) for row in rows]
-    path.write_text("\n".join(lines) + "\n")
+    header = ",".join(cell(n) for n in plan["axes"] + COLUMNS)
+    path.write_text("\n".join([header] + rows) + "\n")
+
+
+def outcome_of(row, n_axes):
+    return row.split(",")[n_axes]
+
+
+def make_plan(cli, sweep_args, plan_path):
+    """The plan, from a file or written by the CLI (which refuses a user's mistake, exit 1)."""
+    if plan_path is None:
+        plan_path = str(Path(tempfile.mkdtemp(prefix="sweep-plan-")) / "plan.json")
+        run = subprocess.run([cli, "sweep", *sweep_args, "--plan", plan_path], stdout=subprocess.DEVNULL)
+        if run.returncode != 0:
+            sys.exit(run.returncode)  # the CLI has said why (error: ...)
+    plan = json.loads(Path(plan_path).read_text())
+    plan["fmu"] = str(Path(plan["fmu"]).resolve())
+    return plan
+
+
+def start_client(args):
+    from dask.distributed import Client, LocalCluster
+
+    if args.scheduler:
+        return Client(args.scheduler), None
+    cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=None)
+    return Client(cluster), cluster
+
+
+def parser_of():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--cli", default=str(ROOT / "target" / "release" / "pendulum-fmu"), help="the pendulum-fmu binary")
+    parser.add_argument("--engine", choices=sorted(ENGINES), default="native",
+                        help="native: our sweep binary per chunk (default); fmpy: fmpy.simulate_fmu per point")
+    parser.add_argument("--plan", help="a plan written by `pendulum-fmu sweep --plan` (else made from the sweep options)")
+    parser.add_argument("--scheduler", help="address of a running Dask scheduler, tcp://HOST:8786 (default: start a LocalCluster)")
+    parser.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes")
+    parser.add_argument("--chunk", type=int, help="points per chunk (default: see chunk_size)")
+    parser.add_argument("--output", default="target/sweep/sweep_dask.csv")
+    parser.add_argument("--map", help="also draw the SVG map here")
+    return parser
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--cli", default=str(ROOT / "target" / "release" / "pendulum-fmu"), help="the pendulum-fmu binary")
-    parser.add_argument("--plan", help="a plan written by `pendulum-fmu sweep --plan` (else made from the sweep options)")
-    parser.add_argument("--scheduler", help="address of a running Dask scheduler (default: start a LocalCluster)")
-    parser.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes")
-    parser.add_argument("--output", default="target/sweep/sweep_dask.csv")
-    parser.add_argument("--map", help="also draw the SVG map here")
-    args, sweep_options = parser.parse_known_args(argv)
-
-    plan_path = args.plan
-    if plan_path is None:
-        plan_path = str(Path(tempfile.mkdtemp(prefix="sweep-plan-")) / "plan.json")
-        subprocess.run([args.cli, "sweep", *sweep_options, "--plan", plan_path], check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
-    plan = json.loads(Path(plan_path).read_text())
+    started = time.perf_counter()
+    parser = parser_of()
+    args, sweep_args = parser.parse_known_args(argv)
+    if args.plan is None and not any(a.split("=")[0] in ("--preset", "--fmu") for a in sweep_args):
+        parser.exit(1, parser.format_usage() + "error: say what to sweep: --preset NAME (roa, q_theta, r, "
+                    "pivot_friction, cart_friction), --fmu FMU --vary NAME=LO:HI:N, or --plan PLAN.json\n")
+    if not Path(args.cli).is_file():
+        parser.exit(1, f"error: the pendulum-fmu binary {args.cli} does not exist: build it with "
+                       "`cargo build --release` (or give --cli)\n")
+    if args.chunk is not None and args.chunk < 1:
+        parser.exit(1, f"error: --chunk {args.chunk}: a chunk needs at least 1 point\n")
+    plan = make_plan(args.cli, sweep_args, args.plan)
     if plan.get("system"):
-        sys.exit("this entry point runs sweeps of one FMU; the plant + controller system sweep "
-                 "(preset sampled) runs with `pendulum-fmu sweep`")
-    plan["fmu"] = str((ROOT / plan["fmu"]).resolve())
+        parser.exit(1, "error: this entry point runs sweeps of one FMU; the plant + controller system sweep "
+                       "(preset sampled) runs with `pendulum-fmu sweep`\n")
+    if __name__ != "__main__":  # imported (e.g. by a test): ship our functions by value all the same
+        import cloudpickle
+        cloudpickle.register_pickle_by_value(sys.modules[__name__])
 
-    from dask.distributed import Client, LocalCluster
-
-    cluster = None
-    if args.scheduler:
-        client = Client(args.scheduler)
-    else:
-        cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=None)
-        client = Client(cluster)
+    client, cluster = start_client(args)
     try:
-        futures = client.map(simulate_point, [plan] * len(plan["points"]), plan["points"], pure=False)
-        rows = []
-        for point, future in zip(plan["points"], futures):
-            try:
-                rows.append(future.result())
-            except Exception:  # the worker died running it (Dask retried it elsewhere first)
-                nan = float("nan")
-                rows.append(list(point) + ["diverged", nan, nan, nan])
+        rows = run_sweep(client, plan, args.engine, args.cli, args.chunk)
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
-    output = ROOT / args.output
+    output = Path(args.output)
     write_csv(plan, rows, output)
-    counts = {o: sum(r[len(plan["axes"])] == o for r in rows) for o in ("balanced", "fell", "diverged")}
-    print(f"wrote {output} ({len(rows)} runs: {counts['balanced']} balanced, {counts['fell']} fell, {counts['diverged']} diverged)")
+    n_axes = len(plan["axes"])
+    counts = ", ".join(f"{sum(outcome_of(r, n_axes) == o for r in rows)} {o}"
+                       for o in ("balanced", "fell", "diverged", "refused", "lost"))
+    print(f"wrote {output} ({len(rows)} runs: {counts}; {time.perf_counter() - started:.2f} s)")
     if args.map:
-        subprocess.run([args.cli, "sweep", *sweep_options, "--from-csv", str(output), "--map", args.map], check=True, cwd=ROOT)
-    return 0
+        run = subprocess.run([args.cli, "sweep", *sweep_args, "--from-csv", str(output), "--map", args.map])
+        if run.returncode != 0:
+            return run.returncode
+    lost = sum(outcome_of(r, n_axes) == "lost" for r in rows)
+    return 1 if lost else 0
 
 
 if __name__ == "__main__":

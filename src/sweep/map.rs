@@ -15,6 +15,8 @@ fn colour(outcome: Outcome) -> &'static str {
         Outcome::Balanced => "#2e8b57",
         Outcome::Fell => "#f0a030",
         Outcome::Diverged => "#c0392b",
+        Outcome::Refused => "#7f8c8d",
+        Outcome::Lost => "#000000",
     }
 }
 
@@ -117,12 +119,14 @@ pub fn svg(
         TOP + plot_h / 2.0,
         escape(y_name)
     );
-    for (k, outcome) in [Outcome::Balanced, Outcome::Fell, Outcome::Diverged]
+    // Refused and lost runs are a user's mistake or an engine's fault: listed only when there.
+    let count = |o: Outcome| runs.iter().filter(|r| r.outcome == o).count();
+    let listed = Outcome::ALL
         .into_iter()
-        .enumerate()
-    {
+        .filter(|&o| count(o) > 0 || !matches!(o, Outcome::Refused | Outcome::Lost));
+    for (k, outcome) in listed.enumerate() {
         let y = TOP + 10.0 + 22.0 * k as f64;
-        let n = runs.iter().filter(|r| r.outcome == outcome).count();
+        let n = count(outcome);
         out += &format!(
             "<rect x=\"{}\" y=\"{y}\" width=\"14\" height=\"14\" fill=\"{}\"/><text x=\"{}\" y=\"{}\">{} ({n})</text>\n",
             WIDTH - RIGHT + 14.0,

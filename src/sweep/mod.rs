@@ -1,11 +1,13 @@
 //! Sweeps: many simulations of one FMU over a grid (or a random sample) of start values and
-//! parameters, each classified as balanced, fell or diverged — where the paper's LQR works and
-//! where it fails. One FMU instance per worker thread, through the C ABI (the master's loader);
-//! the FMU is unpacked and loaded once.
+//! parameters, each classified as balanced, fell, diverged or refused — where the paper's LQR
+//! works and where it fails. One FMU instance per worker thread, through the C ABI (the master's
+//! loader); the FMU is unpacked and loaded once.
 //!
 //! The CSV written here is the contract with the Dask entry point (examples/sweep_dask.py): the
-//! axis columns, then `outcome`, `t_end`, `x_end`, `theta_end`.
+//! axis columns, then `outcome`, `t_end`, `x_end`, `theta_end`, `message`. A Dask worker runs this
+//! sweep on a chunk of the plan's points (`sweep --points`) and returns its CSV rows.
 
+pub mod cli;
 pub mod map;
 
 use crate::master::{simulate_loaded, Connection, Fmu, Options, System};
@@ -81,6 +83,8 @@ pub struct Spec {
     pub samples: Option<(usize, u64)>,
     /// A point to mark on the map (e.g. figure 8's start), in axis coordinates.
     pub mark: Option<(f64, f64, String)>,
+    /// Instead of the grid or a sample: exactly these points (a chunk of a distributed sweep).
+    pub given: Option<Vec<Vec<f64>>>,
 }
 
 /// How a run ended.
@@ -92,21 +96,34 @@ pub enum Outcome {
     Fell,
     /// A step failed: the state stopped being finite (fmi2Discard), or another FMU error.
     Diverged,
+    /// The FMU refused the point's values before the first step (e.g. `M = 0`): the point is
+    /// outside the model's domain, which says nothing about the controller.
+    Refused,
+    /// Never run to an outcome: the engine lost it (a Dask chunk that failed on every retry).
+    Lost,
 }
 
 impl Outcome {
+    pub const ALL: [Outcome; 5] = [
+        Outcome::Balanced,
+        Outcome::Fell,
+        Outcome::Diverged,
+        Outcome::Refused,
+        Outcome::Lost,
+    ];
+
     pub fn name(self) -> &'static str {
         match self {
             Outcome::Balanced => "balanced",
             Outcome::Fell => "fell",
             Outcome::Diverged => "diverged",
+            Outcome::Refused => "refused",
+            Outcome::Lost => "lost",
         }
     }
 
     pub fn parse(text: &str) -> Option<Outcome> {
-        [Outcome::Balanced, Outcome::Fell, Outcome::Diverged]
-            .into_iter()
-            .find(|o| o.name() == text)
+        Outcome::ALL.into_iter().find(|o| o.name() == text)
     }
 }
 
@@ -118,13 +135,16 @@ pub struct Run {
     pub t_end: f64,
     pub x_end: f64,
     pub theta_end: f64,
-    /// Why a diverged run stopped (the FMU's message).
+    /// Why a diverged run stopped or a refused one never started (the FMU's message).
     pub message: String,
 }
 
 impl Spec {
     /// Every point of the sweep, in order.
     pub fn points(&self) -> Vec<Vec<f64>> {
+        if let Some(given) = &self.given {
+            return given.clone();
+        }
         if let Some((n, seed)) = self.samples {
             let mut rng = XorShift(seed.max(1));
             return (0..n)
@@ -196,13 +216,8 @@ impl XorShift {
 /// The name of the axis that sets the communication step of a system sweep.
 pub const STEP_AXIS: &str = "H";
 
-/// Runs one point on loaded FMUs.
-fn run_point(
-    spec: &Spec,
-    fmus: &[(String, &Fmu)],
-    connections: &[Connection],
-    point: &[f64],
-) -> Run {
+/// The master's options for one run: the fixed values, then the point's (none for a probe).
+fn options_for(spec: &Spec, point: &[f64]) -> Options {
     let mut start_values: Vec<(String, String)> = spec
         .fixed
         .iter()
@@ -217,17 +232,32 @@ fn run_point(
         start_values.retain(|(n, _)| *n != axis.name);
         start_values.push((axis.name.clone(), format!("{value:?}")));
     }
-    let options = Options {
+    Options {
         start_time: Some(0.0),
         stop_time: Some(spec.stop_time),
         step: Some(step),
         start_values,
         outputs: Some(spec.outputs()),
         ..Options::default()
-    };
-    let (table, message) = match simulate_loaded(fmus, connections, &options) {
-        Ok(table) => (Some(table), String::new()),
-        Err(failure) => (failure.partial, failure.message),
+    }
+}
+
+/// Runs one point on loaded FMUs.
+fn run_point(
+    spec: &Spec,
+    fmus: &[(String, &Fmu)],
+    connections: &[Connection],
+    point: &[f64],
+) -> Run {
+    let options = options_for(spec, point);
+    // A failure with no partial result came before the first step: the values were refused.
+    let (table, message, refused) = match simulate_loaded(fmus, connections, &options) {
+        Ok(table) => (Some(table), String::new(), false),
+        Err(failure) => (
+            failure.partial.clone(),
+            failure.message,
+            failure.partial.is_none(),
+        ),
     };
     let last = table
         .as_ref()
@@ -236,7 +266,9 @@ fn run_point(
         Some((t, row)) if row.len() == 2 => (*t, row[0], row[1]),
         _ => (f64::NAN, f64::NAN, f64::NAN),
     };
-    let outcome = if !message.is_empty() {
+    let outcome = if refused {
+        Outcome::Refused
+    } else if !message.is_empty() {
         Outcome::Diverged
     } else if theta_end.abs() < spec.tol_theta && (x_end - spec.x_ref()).abs() < spec.tol_x {
         Outcome::Balanced
@@ -253,17 +285,21 @@ fn run_point(
     }
 }
 
-/// Runs every point of `spec` on `threads` worker threads (one FMU instance each at a time),
-/// calling `progress(done, total)` as runs finish. A failing run is recorded and the sweep goes on.
-pub fn run(
-    spec: &Spec,
-    threads: usize,
-    progress: &(dyn Fn(usize, usize) + Sync),
-) -> Result<Vec<Run>, String> {
+/// The FMUs of a sweep, unpacked and loaded once.
+pub struct Loaded {
+    fmus: Vec<(String, Fmu)>,
+    connections: Vec<Connection>,
+}
+
+/// Loads the sweep's FMUs and refuses, before anything runs, what the user got wrong: no axis,
+/// an unknown variable, settings the master refuses (a step or stop time `simulate` refuses, with
+/// its message) and fixed values the FMU refuses, found by probing one run with the fixed values
+/// alone. A point whose own values the FMU refuses is not an error: that run is `refused`.
+pub fn load(spec: &Spec) -> Result<Loaded, String> {
     if spec.axes.is_empty() {
         return Err("a sweep needs at least one axis (--vary NAME=LO:HI:N or --preset)".into());
     }
-    let (loaded, connections) = if spec.system {
+    let (fmus, connections) = if spec.system {
         let system = System::pendulum_lqr(&spec.fmu);
         let loaded = system
             .components
@@ -278,7 +314,8 @@ pub fn run(
             Vec::new(),
         )
     };
-    let fmus: Vec<(String, &Fmu)> = loaded.iter().map(|(n, f)| (n.clone(), f)).collect();
+    let loaded = Loaded { fmus, connections };
+    let fmus = loaded.borrowed();
     for name in spec
         .axes
         .iter()
@@ -305,6 +342,29 @@ pub fn run(
         };
         fmu.variable(variable)?;
     }
+    if let Err(failure) = simulate_loaded(&fmus, &loaded.connections, &options_for(spec, &[])) {
+        if failure.partial.is_none() {
+            return Err(failure.message);
+        }
+    }
+    Ok(loaded)
+}
+
+impl Loaded {
+    fn borrowed(&self) -> Vec<(String, &Fmu)> {
+        self.fmus.iter().map(|(n, f)| (n.clone(), f)).collect()
+    }
+}
+
+/// Runs every point of `spec` on `threads` worker threads (one FMU instance each at a time),
+/// calling `progress(done, total)` as runs finish. A failing run is recorded and the sweep goes on.
+pub fn run(
+    spec: &Spec,
+    threads: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<Run>, String> {
+    let loaded = load(spec)?;
+    let (fmus, connections) = (loaded.borrowed(), &loaded.connections);
     let points = spec.points();
     let results: Mutex<Vec<Option<Run>>> = Mutex::new(vec![None; points.len()]);
     let next = AtomicUsize::new(0);
@@ -316,7 +376,7 @@ pub fn run(
                 let Some(point) = points.get(i) else { break };
                 // A panic here would be a bug in a run, not in the sweep: record it and go on.
                 let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    run_point(spec, &fmus, &connections, point)
+                    run_point(spec, &fmus, connections, point)
                 }))
                 .unwrap_or_else(|_| Run {
                     point: point.clone(),
@@ -343,72 +403,134 @@ pub fn run(
         .collect()
 }
 
-/// The sweep's CSV: the axis columns, `outcome`, `t_end`, `x_end`, `theta_end`.
+/// The sweep's CSV: the axis columns, `outcome`, `t_end`, `x_end`, `theta_end`, `message` (why a
+/// run diverged or was refused, in the FMU's words; empty otherwise).
 pub fn to_csv(spec: &Spec, runs: &[Run]) -> String {
-    let mut out: Vec<String> = spec
-        .axes
-        .iter()
-        .map(|a| format!("\"{}\"", a.name))
-        .collect();
-    out.extend(["\"outcome\"", "\"t_end\"", "\"x_end\"", "\"theta_end\""].map(String::from));
+    let mut out: Vec<String> = spec.axes.iter().map(|a| quote(&a.name)).collect();
+    out.extend(["outcome", "t_end", "x_end", "theta_end", "message"].map(quote));
     let mut text = out.join(",") + "\n";
     for r in runs {
         let mut row: Vec<String> = r.point.iter().map(|v| format!("{v:?}")).collect();
         row.push(r.outcome.name().to_string());
         row.extend([r.t_end, r.x_end, r.theta_end].map(|v| format!("{v:?}")));
+        row.push(quote(&r.message.replace(['\n', '\r'], " ")));
         text += &(row.join(",") + "\n");
     }
     text
 }
 
-/// Reads a sweep CSV back (from this command or from the Dask entry point).
-pub fn from_csv(text: &str) -> Result<(Vec<String>, Vec<Run>), String> {
+/// A CSV cell in double quotes (a quote inside doubled).
+fn quote(text: &str) -> String {
+    format!("\"{}\"", text.replace('"', "\"\""))
+}
+
+/// The cells of one CSV line: separated by commas, each optionally in double quotes.
+fn cells(line: &str) -> Vec<String> {
+    let mut cells = vec![String::new()];
+    let (mut quoted, mut chars) = (false, line.chars().peekable());
+    while let Some(c) = chars.next() {
+        let cell = cells.last_mut().expect("one cell at least");
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                chars.next();
+                cell.push('"');
+            }
+            ('"', _) => quoted = !quoted,
+            (',', false) => cells.push(String::new()),
+            (c, _) => cell.push(c),
+        }
+    }
+    cells
+}
+
+/// The header and the data lines (numbered from 1) of a CSV text.
+fn csv_rows(text: &str) -> Result<(Vec<String>, Vec<(usize, Vec<String>)>), String> {
     let mut lines = text.lines();
-    let header: Vec<String> = lines
-        .next()
-        .ok_or("empty sweep CSV")?
-        .split(',')
-        .map(|h| h.trim_matches('"').to_string())
+    let header = cells(lines.next().ok_or("empty CSV")?);
+    let rows = lines
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(k, l)| (k + 1, cells(l)))
         .collect();
+    Ok((header, rows))
+}
+
+fn number(row: usize, cell: &str) -> Result<f64, String> {
+    cell.trim()
+        .parse::<f64>()
+        .map_err(|_| format!("row {row}: {cell:?} is not a number"))
+}
+
+/// Reads a sweep CSV back (from this command or from the Dask entry point; the `message`
+/// column is optional, as in CSVs written before it existed).
+pub fn from_csv(text: &str) -> Result<(Vec<String>, Vec<Run>), String> {
+    let (header, rows) = csv_rows(text)?;
     let n_axes = header
         .iter()
         .position(|h| h == "outcome")
         .ok_or("the sweep CSV has no outcome column")?;
     let mut runs = Vec::new();
-    for (k, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
-        let cells: Vec<&str> = line.split(',').collect();
-        let number = |s: &str| {
-            s.trim()
-                .parse::<f64>()
-                .map_err(|_| format!("row {}: {s:?} is not a number", k + 1))
-        };
-        if cells.len() != n_axes + 4 {
+    for (k, cells) in rows {
+        if cells.len() != n_axes + 4 && cells.len() != n_axes + 5 {
             return Err(format!(
-                "row {}: {} cells, expected {}",
-                k + 1,
+                "row {k}: {} cells, expected {}",
                 cells.len(),
-                n_axes + 4
+                n_axes + 5
             ));
         }
         let point = cells[..n_axes]
             .iter()
-            .map(|c| number(c))
+            .map(|c| number(k, c))
             .collect::<Result<Vec<_>, _>>()?;
-        let outcome = Outcome::parse(cells[n_axes].trim()).ok_or(format!(
-            "row {}: unknown outcome {:?}",
-            k + 1,
-            cells[n_axes]
-        ))?;
+        let outcome = Outcome::parse(cells[n_axes].trim())
+            .ok_or(format!("row {k}: unknown outcome {:?}", cells[n_axes]))?;
         runs.push(Run {
             point,
             outcome,
-            t_end: number(cells[n_axes + 1])?,
-            x_end: number(cells[n_axes + 2])?,
-            theta_end: number(cells[n_axes + 3])?,
-            message: String::new(),
+            t_end: number(k, &cells[n_axes + 1])?,
+            x_end: number(k, &cells[n_axes + 2])?,
+            theta_end: number(k, &cells[n_axes + 3])?,
+            message: cells.get(n_axes + 4).cloned().unwrap_or_default(),
         });
     }
     Ok((header[..n_axes].to_vec(), runs))
+}
+
+/// Reads the points of `sweep --points`: a header naming the axes, one point per row. The axes
+/// take the values that occur in their column (their range is the map's).
+pub fn points_from_csv(text: &str) -> Result<(Vec<Axis>, Vec<Vec<f64>>), String> {
+    let (names, rows) = csv_rows(text)?;
+    if names.iter().any(|n| n.trim().is_empty()) {
+        return Err("the header must name every axis".into());
+    }
+    let mut points = Vec::new();
+    for (k, cells) in rows {
+        if cells.len() != names.len() {
+            return Err(format!("row {k}: {} values for {} axes", cells.len(), names.len()));
+        }
+        let point = cells
+            .iter()
+            .map(|c| number(k, c))
+            .collect::<Result<Vec<_>, _>>()?;
+        if let Some(v) = point.iter().find(|v| !v.is_finite()) {
+            return Err(format!("row {k}: {v} is not a finite number"));
+        }
+        points.push(point);
+    }
+    let axes = names
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let mut values: Vec<f64> = points.iter().map(|p| p[i]).collect();
+            values.sort_by(f64::total_cmp);
+            values.dedup();
+            Axis {
+                name: name.clone(),
+                values,
+            }
+        })
+        .collect();
+    Ok((axes, points))
 }
 
 /// The sweep as JSON for another engine: the FMU, the settings, the axes and every point.
@@ -471,6 +593,7 @@ pub fn preset(name: &str, fmu_dir: &Path, grid: usize) -> Result<Spec, String> {
         tol_x: 0.05,
         samples: None,
         mark: None,
+        given: None,
     };
     let theta = Axis::linspace("theta", 0.0, 3.0, grid);
     Ok(match name {
