@@ -177,9 +177,9 @@ def lost_rows(plan, points, reason):
     return [",".join(cell(v) for v in list(p) + ["lost", nan, nan, nan, reason]) for p in points]
 
 
-def run_sweep(client, plan, engine="native", cli=None, chunk=None):
+def run_sweep(client, plan, engine="native", cli=None, chunk=None, expected_workers=1):
     """The sweep's CSV rows (text, in plan order) run on the client's cluster."""
-    workers = sum(client.nthreads().values())
+    workers = max(sum(client.nthreads().values()), expected_workers)
     size = chunk or chunk_size(len(plan["points"]), workers)
     settings = {k: plan[k] for k in ("axes", "fixed", "stop_time", "step", "tol_theta", "tol_x", "x_ref")}
     [payload] = client.scatter([payload_of(plan, engine, cli)], broadcast=True)
@@ -217,12 +217,22 @@ def make_plan(cli, sweep_args, plan_path):
 
 
 def start_client(args):
+    import dask
     from dask.distributed import Client, LocalCluster
 
     if args.scheduler:
-        return Client(args.scheduler), None
-    cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=None)
-    return Client(cluster), cluster
+        client = Client(args.scheduler)
+        client.wait_for_workers(1)
+        return client, None
+    # The workers start in the background: the sweep begins on the first one up (the others take
+    # the shipped files from it, through Dask). They are forked from this process, which has
+    # imported Dask already: a spawned worker spends about a second of CPU importing it again.
+    dask.config.set({"distributed.worker.multiprocessing-method": "fork"})
+    cluster = LocalCluster(n_workers=0, threads_per_worker=1, processes=True, dashboard_address=None)
+    cluster.scale(args.workers)
+    client = Client(cluster)
+    client.wait_for_workers(1)
+    return client, cluster
 
 
 def parser_of():
@@ -251,7 +261,8 @@ def main(argv=None):
                        "`cargo build --release` (or give --cli)\n")
     if args.chunk is not None and args.chunk < 1:
         parser.exit(1, f"error: --chunk {args.chunk}: a chunk needs at least 1 point\n")
-    plan = make_plan(args.cli, sweep_args, args.plan)
+    # The CLI checks --map too (two axes), before anything runs.
+    plan = make_plan(args.cli, sweep_args + (["--map", args.map] if args.map else []), args.plan)
     if plan.get("system"):
         parser.exit(1, "error: this entry point runs sweeps of one FMU; the plant + controller system sweep "
                        "(preset sampled) runs with `pendulum-fmu sweep`\n")
@@ -261,7 +272,7 @@ def main(argv=None):
 
     client, cluster = start_client(args)
     try:
-        rows = run_sweep(client, plan, args.engine, args.cli, args.chunk)
+        rows = run_sweep(client, plan, args.engine, args.cli, args.chunk, 0 if args.scheduler else args.workers)
     finally:
         client.close()
         if cluster is not None:

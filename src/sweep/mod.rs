@@ -316,6 +316,12 @@ pub fn load(spec: &Spec) -> Result<Loaded, String> {
     };
     let loaded = Loaded { fmus, connections };
     let fmus = loaded.borrowed();
+    // The probe: the fixed values alone (their names and values as `simulate` checks them).
+    if let Err(failure) = simulate_loaded(&fmus, &loaded.connections, &options_for(spec, &[])) {
+        if failure.partial.is_none() {
+            return Err(failure.message);
+        }
+    }
     for name in spec
         .axes
         .iter()
@@ -341,11 +347,6 @@ pub fn load(spec: &Spec) -> Result<Loaded, String> {
             _ => (fmus[0].1, name.as_str()),
         };
         fmu.variable(variable)?;
-    }
-    if let Err(failure) = simulate_loaded(&fmus, &loaded.connections, &options_for(spec, &[])) {
-        if failure.partial.is_none() {
-            return Err(failure.message);
-        }
     }
     Ok(loaded)
 }

@@ -1,9 +1,11 @@
-"""Sweeps: the Rust `sweep` command, fmpy run serially and Dask on a LocalCluster classify the same
-grid identically; the classifications agree with the paper's examples and with the symmetry of
-the physics; a failing run is recorded and the sweep goes on."""
+"""Sweeps: the Rust `sweep` command, fmpy run serially and Dask on a LocalCluster (both engines)
+classify the same grid identically; the classifications agree with the paper's examples and with
+the symmetry of the physics; a point the FMU refuses is `refused` and the sweep goes on; a user's
+mistake is refused before anything runs, with `simulate`'s message."""
 
 import csv
 import importlib.util
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -36,8 +38,26 @@ def read(path):
 def load_dask_script():
     spec = importlib.util.spec_from_file_location("sweep_dask", DASK_SCRIPT)
     module = importlib.util.module_from_spec(spec)
+    sys.modules["sweep_dask"] = module  # so that cloudpickle ships its functions by value
     spec.loader.exec_module(module)
     return module
+
+
+def dask_sweep(tmp_path, *options, name="dask.csv"):
+    """examples/sweep_dask.py with these options; its CSV's text."""
+    out = tmp_path / name
+    run = subprocess.run([sys.executable, str(DASK_SCRIPT), "--cli", str(CLI), *options, "--output", str(out)],
+                         capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert run.returncode == 0, run.stdout + run.stderr
+    return out
+
+
+def plan_of(tmp_path, *options):
+    plan_path = tmp_path / "plan.json"
+    subprocess.run([str(CLI), "sweep", *options, "--plan", str(plan_path)], check=True, cwd=ROOT, capture_output=True)
+    plan = json.loads(plan_path.read_text())
+    plan["fmu"] = str(ROOT / plan["fmu"])
+    return plan
 
 
 def test_rust_fmpy_and_dask_classify_a_grid_identically(tmp_path):
@@ -47,33 +67,27 @@ def test_rust_fmpy_and_dask_classify_a_grid_identically(tmp_path):
     assert outcomes >= {"balanced", "diverged"}, outcomes  # the grid crosses the boundary
 
     # fmpy, serially, from the same plan.
-    plan_path = tmp_path / "plan.json"
-    subprocess.run([str(CLI), "sweep", "--preset", "roa", "--grid", "5", "--plan", str(plan_path)], check=True, cwd=ROOT,
-                   capture_output=True)
     module = load_dask_script()
-    import json
-    plan = json.loads(plan_path.read_text())
-    plan["fmu"] = str(ROOT / plan["fmu"])
-    serial = [(tuple(row[:2]), row[2]) for row in (module.simulate_point(plan, p) for p in plan["points"])]
+    plan = plan_of(tmp_path, "--preset", "roa", "--grid", "5")
+    settings = {k: plan[k] for k in ("axes", "fixed", "stop_time", "step", "tol_theta", "tol_x", "x_ref")}
+    serial = [(tuple(row[:2]), row[2]) for row in (module.fmpy_run(plan["fmu"], settings, p) for p in plan["points"])]
     assert serial == rust
 
-    # Dask: a LocalCluster with 2 worker processes started by the script itself ...
-    out = tmp_path / "dask.csv"
-    run = subprocess.run([sys.executable, str(DASK_SCRIPT), "--cli", str(CLI), "--preset", "roa", "--grid", "5",
-                          "--workers", "2", "--output", str(out), "--map", str(tmp_path / "dask.svg")],
-                         capture_output=True, text=True, cwd=ROOT, timeout=300)
-    assert run.returncode == 0, run.stdout + run.stderr
-    assert read(out) == (axes, rust)
+    # Dask: a LocalCluster with 2 worker processes started by the script itself, the native
+    # engine (our sweep binary on chunks: the very CSV of the Rust sweep) ...
+    out = dask_sweep(tmp_path, "--preset", "roa", "--grid", "5", "--workers", "2", "--chunk", "7",
+                     "--map", str(tmp_path / "dask.svg"))
+    assert out.read_text() == (tmp_path / "sweep.csv").read_text()
     assert (tmp_path / "dask.svg").read_text().count('class="balanced"') == sum(o == "balanced" for _, o in rust)
+    # ... the fmpy engine ...
+    out = dask_sweep(tmp_path, "--preset", "roa", "--grid", "5", "--engine", "fmpy", name="dask_fmpy.csv")
+    assert read(out) == (axes, rust)
 
     # ... and, unchanged, against a scheduler address.
     from dask.distributed import LocalCluster
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        out = tmp_path / "dask_address.csv"
-        run = subprocess.run([sys.executable, str(DASK_SCRIPT), "--cli", str(CLI), "--preset", "roa", "--grid", "5",
-                              "--scheduler", cluster.scheduler_address, "--output", str(out)],
-                             capture_output=True, text=True, cwd=ROOT, timeout=300)
-        assert run.returncode == 0, run.stdout + run.stderr
+        out = dask_sweep(tmp_path, "--preset", "roa", "--grid", "5", "--scheduler", cluster.scheduler_address,
+                         name="dask_address.csv")
     assert read(out) == (axes, rust)
 
 
@@ -99,10 +113,60 @@ def test_the_region_of_attraction_is_symmetric_under_w_to_minus_w(tmp_path):
     assert "figure 8" in svg and svg.count("<rect class=") == 21 * 21
 
 
-def test_a_failing_run_is_recorded_and_the_sweep_goes_on(tmp_path):
-    # M = -0.5 and M = 0 are invalid (M > 0): those runs fail at initialization; M = 0.5 runs.
-    _, runs = sweep(tmp_path, "--fmu", str(FMU), "--vary", "M=-0.5:0.5:3", name="failing.csv")
-    assert runs == [((-0.5,), "diverged"), ((0.0,), "diverged"), ((0.5,), "balanced")]
+def messages(path):
+    with open(path, newline="") as f:
+        return [row["message"] for row in csv.DictReader(f)]
+
+
+def test_a_point_the_fmu_refuses_is_refused_with_its_message_in_every_engine(tmp_path):
+    # M = -0.5 and M = 0 are invalid (M > 0): the FMU refuses them at initialization; M = 0.5 runs.
+    options = ["--fmu", str(FMU), "--vary", "M=-0.5:0.5:3"]
+    expected = [((-0.5,), "refused"), ((0.0,), "refused"), ((0.5,), "balanced")]
+    assert sweep(tmp_path, *options, name="failing.csv")[1] == expected
+    rust = messages(tmp_path / "failing.csv")
+    assert all("M > 0" in m for m in rust[:2]) and rust[2] == "", rust
+    native = dask_sweep(tmp_path, *options, "--workers", "1", name="failing_native.csv")
+    assert native.read_text() == (tmp_path / "failing.csv").read_text()
+    fmpy = dask_sweep(tmp_path, *options, "--workers", "1", "--engine", "fmpy", name="failing_fmpy.csv")
+    assert read(fmpy)[1] == expected
+    assert all("M > 0" in m for m in messages(fmpy)[:2]), messages(fmpy)
+
+
+# A user's mistake, and the command `simulate` refuses it with (None: simulate has no such option).
+MISTAKES = [
+    (["--vary", "M=0:1:3", "--set", "r=-5"], ["--set", "r=-5"]),
+    (["--vary", "M=0:1:3", "--step", "0"], ["--step", "0"]),
+    (["--vary", "M=0:1:3", "--stop-time=-1"], ["--stop-time=-1"]),
+    (["--vary", "M=0:1:3", "--stop-time", "-1"], ["--stop-time=-1"]),
+    (["--vary", "M=0:1:3", "--set", "nothing=1"], ["--set", "nothing=1"]),
+    (["--vary", "M=1:2:3", "--map", "map.svg"], None),
+    (["--preset", "roa", "--grid", "0"], None),
+]
+
+
+@pytest.mark.parametrize("mistake,as_simulate", MISTAKES, ids=lambda m: " ".join(m or []))
+def test_a_users_mistake_is_refused_before_running_in_both_engines(tmp_path, mistake, as_simulate):
+    fmu = [] if "--preset" in mistake else ["--fmu", str(FMU)]
+    out = tmp_path / "never.csv"
+    run = subprocess.run([str(CLI), "sweep", *fmu, *mistake, "--output", str(out)], capture_output=True, text=True,
+                         cwd=tmp_path, timeout=60)
+    assert run.returncode == 1 and run.stderr.startswith("error: ") and run.stdout == "", run
+    assert not out.exists()
+    if as_simulate is not None:
+        simulate = subprocess.run([str(CLI), "simulate", str(FMU), *as_simulate], capture_output=True, text=True,
+                                  timeout=60)
+        assert (simulate.returncode, simulate.stderr) == (1, run.stderr)
+    dask = subprocess.run([sys.executable, str(DASK_SCRIPT), "--cli", str(CLI), *fmu, *mistake, "--output", str(out)],
+                          capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert (dask.returncode, dask.stderr) == (1, run.stderr)
+    assert not out.exists()
+
+
+def test_the_dask_script_without_options_says_how_to_use_it():
+    run = subprocess.run([sys.executable, str(DASK_SCRIPT)], capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert run.returncode == 1, run
+    assert run.stderr.startswith("usage: ") and "error: say what to sweep: --preset NAME" in run.stderr
+    assert "Traceback" not in run.stderr
 
 
 @pytest.mark.parametrize("preset", ["q_theta", "r", "pivot_friction", "cart_friction"])
