@@ -140,6 +140,18 @@ rows.append(("6. peak heap, finite horizon = run length, h_riccati = 1 ms",
              "—", " / ".join(f"{p:.1f}" for p in per_point) + " B per table point",
              "∝ horizon/h_riccati", yes(proportional)))
 
+# Row 7 (benches/python/sweep_dask.py).
+dask = json.loads((target / "bench-results" / "sweep_dask.json").read_text())
+met = dask["ratio"] <= 2.0 and dask["identical"]
+rows.append((f"7. {dask['grid']} x {dask['grid']} ROA sweep on Dask, {dask['workers']} worker processes, "
+             "cluster start included (wall)",
+             f"{dask['dask_s']:.2f} s; native engine {dask['native_per_worker']:.0f} runs/s/worker, "
+             f"fmpy engine {dask['fmpy_per_worker']:.1f} runs/s/worker; Dask task {dask['task_s'] * 1e3:.1f} ms, "
+             f"one-point chunk {dask['one_point_chunk_s'] * 1e3:.0f} ms",
+             f"`pendulum-fmu sweep`: {dask['native_s']:.2f} s, {dask['native_rust_per_thread']:.0f} runs/s/thread",
+             f"{dask['ratio']:.2f}x; CSVs {'identical' if dask['identical'] else 'DIFFER'}",
+             "<= 2x, identical", yes(met)))
+
 cpu = "unknown"
 cores = "?"
 try:

@@ -64,6 +64,7 @@ PYTHONHOME="$PYHOME" PENDULUM_LIBPYTHON="$LIBPYTHON" PENDULUM_PYFMU_DIR="$PYFMU/
 
 echo "==== Python benches"
 "$PY" benches/python/bench.py "$OUR_FMU" "$PY_FMU" target/bench-results/python.json "${PY_ARGS[@]}"
+"$PY" benches/python/sweep_dask.py "$ROOT/target/release/pendulum-fmu" target/bench-results/sweep_dask.json "${PY_ARGS[@]}"
 
 if [[ $QUICK == 1 ]]; then
     echo "quick run done (BENCHMARKS.md not written)"

@@ -76,6 +76,11 @@ def cell(value):
     return repr(value)
 
 
+def row_text(point, outcome, t_end, x_end, theta_end, message):
+    """A CSV row as the Rust sweep writes it."""
+    return ",".join([cell(v) for v in point] + [outcome] + [cell(v) for v in (t_end, x_end, theta_end, message)])
+
+
 def sweep_options(settings):
     """The plan's settings as `pendulum-fmu sweep` options (`--name=value`: negative numbers too)."""
     options = [f"--{name.replace('_', '-')}={cell(settings[name])}" for name in ("stop_time", "step", "tol_theta", "tol_x")]
@@ -147,7 +152,9 @@ def fmpy_chunk(payload, settings, points):
     if not unzipped.is_dir():
         extract(str(fmu), unzipdir=str(unzipped))
     description = read_model_description(str(unzipped))
-    return [",".join(cell(v) for v in fmpy_run(str(unzipped), settings, p, description)) for p in points]
+    n = len(settings["axes"])
+    rows = [fmpy_run(str(unzipped), settings, p, description) for p in points]
+    return [row_text(r[:n], *r[n:]) for r in rows]
 
 
 ENGINES = {"native": native_chunk, "fmpy": fmpy_chunk}
@@ -172,9 +179,13 @@ def payload_of(plan, engine, cli):
     return {"digest": digest, "fmu_name": fmu.name, "files": files}
 
 
+def shipped(files):
+    return files
+
+
 def lost_rows(plan, points, reason):
     nan = float("nan")
-    return [",".join(cell(v) for v in list(p) + ["lost", nan, nan, nan, reason]) for p in points]
+    return [row_text(p, "lost", nan, nan, nan, reason) for p in points]
 
 
 def run_sweep(client, plan, engine="native", cli=None, chunk=None, expected_workers=1):
@@ -182,7 +193,11 @@ def run_sweep(client, plan, engine="native", cli=None, chunk=None, expected_work
     workers = max(sum(client.nthreads().values()), expected_workers)
     size = chunk or chunk_size(len(plan["points"]), workers)
     settings = {k: plan[k] for k in ("axes", "fixed", "stop_time", "step", "tol_theta", "tol_x", "x_ref")}
-    [payload] = client.scatter([payload_of(plan, engine, cli)], broadcast=True)
+    # The files go into the graph as a task's result, not scattered: the scheduler keeps the task,
+    # so they are made again if every worker holding them dies. A worker fetches them once, from
+    # a peer, with its first chunk.
+    files = payload_of(plan, engine, cli)
+    payload = client.submit(shipped, files, key=f"pendulum-sweep-files-{files['digest']}-{engine}", pure=False)
     chunks = [plan["points"][i:i + size] for i in range(0, len(plan["points"]), size)]
     futures = [client.submit(ENGINES[engine], payload, settings, c, pure=False, retries=RETRIES) for c in chunks]
     rows = []
@@ -266,10 +281,6 @@ def main(argv=None):
     if plan.get("system"):
         parser.exit(1, "error: this entry point runs sweeps of one FMU; the plant + controller system sweep "
                        "(preset sampled) runs with `pendulum-fmu sweep`\n")
-    if __name__ != "__main__":  # imported (e.g. by a test): ship our functions by value all the same
-        import cloudpickle
-        cloudpickle.register_pickle_by_value(sys.modules[__name__])
-
     client, cluster = start_client(args)
     try:
         rows = run_sweep(client, plan, args.engine, args.cli, args.chunk, 0 if args.scheduler else args.workers)

@@ -4,10 +4,11 @@ the symmetry of the physics; a point the FMU refuses is `refused` and the sweep 
 mistake is refused before anything runs, with `simulate`'s message."""
 
 import csv
-import importlib.util
 import json
+import runpy
 import subprocess
 import sys
+import types
 from pathlib import Path
 
 import pytest
@@ -36,11 +37,8 @@ def read(path):
 
 
 def load_dask_script():
-    spec = importlib.util.spec_from_file_location("sweep_dask", DASK_SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["sweep_dask"] = module  # so that cloudpickle ships its functions by value
-    spec.loader.exec_module(module)
-    return module
+    """The script's functions, as a module that workers cannot import: Dask ships them by value."""
+    return types.SimpleNamespace(**runpy.run_path(str(DASK_SCRIPT), run_name="sweep_dask_under_test"))
 
 
 def dask_sweep(tmp_path, *options, name="dask.csv"):
