@@ -105,7 +105,9 @@ fn check_options(args: &SweepArgs) -> Result<(), String> {
     }
     for (name, tol) in [("--tol-theta", args.tol_theta), ("--tol-x", args.tol_x)] {
         if !(tol.is_finite() && tol > 0.0) {
-            return Err(format!("{name} {tol}: a tolerance must be a positive number"));
+            return Err(format!(
+                "{name} {tol}: a tolerance must be a positive number"
+            ));
         }
     }
     if args.threads == Some(0) {
@@ -148,8 +150,8 @@ fn spec_of(args: &SweepArgs) -> Result<Spec, String> {
         if !args.vary.is_empty() || args.samples.is_some() {
             return Err("--points replaces the grid: give no --vary or --samples with it".into());
         }
-        let (axes, points) =
-            super::points_from_csv(&read_file(path)?).map_err(|e| format!("{}: {e}", path.display()))?;
+        let (axes, points) = super::points_from_csv(&read_file(path)?)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
         spec.axes = axes;
         spec.given = Some(points);
     }
@@ -238,7 +240,12 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
         let names: Vec<String> = spec.axes.iter().map(|a| a.name.clone()).collect();
         write_file(
             map,
-            &super::map::svg(&map_title(&spec, runs.len()), &names, &runs, spec.mark.as_ref()),
+            &super::map::svg(
+                &map_title(&spec, runs.len()),
+                &names,
+                &runs,
+                spec.mark.as_ref(),
+            ),
         )?;
     }
     Ok(())

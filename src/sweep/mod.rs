@@ -444,8 +444,11 @@ fn cells(line: &str) -> Vec<String> {
     cells
 }
 
-/// The header and the data lines (numbered from 1) of a CSV text.
-fn csv_rows(text: &str) -> Result<(Vec<String>, Vec<(usize, Vec<String>)>), String> {
+/// A data line of a CSV text: its number (from 1) and its cells.
+type CsvRow = (usize, Vec<String>);
+
+/// The header and the data lines of a CSV text.
+fn csv_rows(text: &str) -> Result<(Vec<String>, Vec<CsvRow>), String> {
     let mut lines = text.lines();
     let header = cells(lines.next().ok_or("empty CSV")?);
     let rows = lines
@@ -507,7 +510,11 @@ pub fn points_from_csv(text: &str) -> Result<(Vec<Axis>, Vec<Vec<f64>>), String>
     let mut points = Vec::new();
     for (k, cells) in rows {
         if cells.len() != names.len() {
-            return Err(format!("row {k}: {} values for {} axes", cells.len(), names.len()));
+            return Err(format!(
+                "row {k}: {} values for {} axes",
+                cells.len(),
+                names.len()
+            ));
         }
         let point = cells
             .iter()
@@ -702,5 +709,43 @@ mod tests {
             (Outcome::Balanced, Outcome::Diverged)
         );
         assert_eq!(back[1].x_end, 1e20);
+        assert_eq!(
+            (back[0].message.as_str(), back[1].message.as_str()),
+            ("", "x")
+        );
+    }
+
+    #[test]
+    fn a_message_with_commas_and_quotes_survives_the_csv() {
+        let spec = Spec {
+            axes: vec![Axis::linspace("M", 0.0, 0.0, 1)],
+            ..preset("roa", Path::new("."), 2).expect("preset")
+        };
+        let message = "fmi2ExitInitializationMode: invalid \"M\" = 0, the rule is M > 0";
+        let runs = vec![Run {
+            point: vec![0.0],
+            outcome: Outcome::Refused,
+            t_end: f64::NAN,
+            x_end: f64::NAN,
+            theta_end: f64::NAN,
+            message: message.into(),
+        }];
+        let (_, back) = from_csv(&to_csv(&spec, &runs)).expect("parse");
+        assert_eq!(
+            (back[0].outcome, back[0].message.as_str()),
+            (Outcome::Refused, message)
+        );
+    }
+
+    #[test]
+    fn given_points_name_their_axes_and_replace_the_grid() {
+        let (axes, points) =
+            points_from_csv("\"theta\",\"theta_dot\"\n0.5,-1.0\n-0.5,2\n").expect("points");
+        assert_eq!(axes[0].name, "theta");
+        assert_eq!(axes[1].values, vec![-1.0, 2.0]);
+        assert_eq!(points, vec![vec![0.5, -1.0], vec![-0.5, 2.0]]);
+        for bad in ["\"a\"\n1,2\n", "\"a\"\nx\n", "\"a\"\nNaN\n", "\"\"\n1\n"] {
+            assert!(points_from_csv(bad).is_err(), "{bad}");
+        }
     }
 }
