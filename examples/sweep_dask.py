@@ -37,10 +37,11 @@ COLUMNS = ["outcome", "t_end", "x_end", "theta_end", "message"]
 # A chunk that raised is run again this many times (Dask retries a chunk whose worker died on its
 # own, up to distributed.scheduler.allowed-failures = 3 times).
 RETRIES = 2
-# A chunk never holds fewer points than this: below it the per-chunk cost (one Dask task, about
-# 2 ms; starting the binary and unpacking the FMU, about 10 ms) is more than a tenth of the work
-# (a run takes about 0.7 ms). See chunk_size.
-MIN_CHUNK = 128
+# A chunk never holds fewer points than this: below it the per-chunk cost (one Dask task, 13 ms;
+# the whole of a one-point chunk, starting the binary and unpacking the FMU included, 120 ms, on
+# this shared 2-core machine: BENCHMARKS.md row 7) is more than a tenth of the work (a run takes
+# about 2.5 ms of a worker there). See chunk_size.
+MIN_CHUNK = 512
 
 
 # ---- On a worker: only the standard library and Dask. ----
@@ -56,12 +57,18 @@ def worker_dir(payload):
             (partial / name).write_bytes(data)
         if "pendulum-fmu" in payload["files"]:
             (partial / "pendulum-fmu").chmod(0o755)
-        try:
-            partial.rename(folder)  # atomic: another task of this worker may have won the race
-        except OSError:
-            if not folder.is_dir():
-                raise
+        publish(partial, folder)
     return folder
+
+
+def publish(partial, folder):
+    """Renames a finished folder into place: atomic, so another task of this worker that won the
+    race to make it is no harm."""
+    try:
+        partial.rename(folder)
+    except OSError:
+        if not folder.is_dir():
+            raise
 
 
 def cell(value):
@@ -150,7 +157,9 @@ def fmpy_chunk(payload, settings, points):
     fmu = worker_dir(payload) / payload["fmu_name"]
     unzipped = fmu.with_suffix("")
     if not unzipped.is_dir():
-        extract(str(fmu), unzipdir=str(unzipped))
+        partial = Path(tempfile.mkdtemp(dir=unzipped.parent, prefix=".partial-"))
+        extract(str(fmu), unzipdir=str(partial))
+        publish(partial, unzipped)
     description = read_model_description(str(unzipped))
     n = len(settings["axes"])
     rows = [fmpy_run(str(unzipped), settings, p, description) for p in points]

@@ -92,22 +92,27 @@ def on_a_running_cluster(tmp):
     }
 
 
-with tempfile.TemporaryDirectory() as tmp:
-    runs = end_to_end(tmp)
-    cluster = on_a_running_cluster(tmp)
-native_s = statistics.median(r[0] for r in runs)
-dask_s = statistics.median(r[1] for r in runs)
-result = {
-    "grid": GRID,
-    "workers": WORKERS,
-    "runs": GRID * GRID,
-    "native_s": native_s,
-    "dask_s": dask_s,
-    "ratio": statistics.median(r[1] / r[0] for r in runs),
-    "identical": all(r[2] for r in runs),
-    "native_rust_per_thread": GRID * GRID / native_s / WORKERS,
-    **cluster,
-}
-output.parent.mkdir(parents=True, exist_ok=True)
-output.write_text(json.dumps(result, indent=1) + "\n")
-print(json.dumps(result, indent=1))
+def main():
+    with tempfile.TemporaryDirectory() as tmp:
+        runs = end_to_end(tmp)
+        cluster = on_a_running_cluster(tmp)
+    native_s = statistics.median(r[0] for r in runs)
+    dask_s = statistics.median(r[1] for r in runs)
+    result = {
+        "grid": GRID,
+        "workers": WORKERS,
+        "runs": GRID * GRID,
+        "native_s": native_s,
+        "dask_s": dask_s,
+        "ratio": statistics.median(r[1] / r[0] for r in runs),
+        "identical": all(r[2] for r in runs),
+        "native_rust_per_thread": GRID * GRID / native_s / WORKERS,
+        **cluster,
+    }
+    output.parent.mkdir(parents=True, exist_ok=True)
+    output.write_text(json.dumps(result, indent=1) + "\n")
+    print(json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":  # the LocalCluster's spawned workers import this file again
+    main()
