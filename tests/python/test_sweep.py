@@ -111,6 +111,14 @@ def test_the_region_of_attraction_is_symmetric_under_w_to_minus_w(tmp_path):
     assert "figure 8" in svg and svg.count("<rect class=") == 21 * 21
 
 
+def test_the_fmpy_engine_classifies_a_random_sample_of_the_region_as_the_rust_sweep(tmp_path):
+    options = ["--preset", "roa", "--samples", "30", "--seed", "7"]
+    axes, rust = sweep(tmp_path, *options)
+    assert {o for _, o in rust} >= {"balanced", "diverged"}
+    fmpy = dask_sweep(tmp_path, *options, "--workers", "2", "--engine", "fmpy", name="sample_fmpy.csv")
+    assert read(fmpy) == (axes, rust)
+
+
 def messages(path):
     with open(path, newline="") as f:
         return [row["message"] for row in csv.DictReader(f)]
