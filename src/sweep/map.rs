@@ -21,6 +21,8 @@ fn colour(outcome: Outcome) -> &'static str {
         Outcome::Balanced => "#2e8b57",
         Outcome::Fell => "#f0a030",
         Outcome::Diverged => "#c0392b",
+        Outcome::Refused => "#7f8c8d",
+        Outcome::Lost => "#000000",
     }
 }
 
@@ -193,12 +195,14 @@ fn draw_axes(out: &mut String, frame: &Frame, names: &[String]) {
 
 /// A swatch and a count per outcome, right of the plot.
 fn draw_legend(out: &mut String, runs: &[Run]) {
-    for (k, outcome) in [Outcome::Balanced, Outcome::Fell, Outcome::Diverged]
+    // Refused and lost runs are a user's mistake or an engine's fault: listed only when there.
+    let count = |o: Outcome| runs.iter().filter(|r| r.outcome == o).count();
+    let listed = Outcome::ALL
         .into_iter()
-        .enumerate()
-    {
+        .filter(|&o| count(o) > 0 || !matches!(o, Outcome::Refused | Outcome::Lost));
+    for (k, outcome) in listed.enumerate() {
         let y = TOP + 10.0 + 22.0 * k as f64;
-        let n = runs.iter().filter(|r| r.outcome == outcome).count();
+        let n = count(outcome);
         let _ = writeln!(
             out,
             r#"<rect x="{}" y="{y}" width="14" height="14" fill="{}"/><text x="{}" y="{}">{} ({n})</text>"#,
