@@ -31,8 +31,14 @@ enum Command {
         /// Where to write the .fmu files.
         #[arg(long, default_value = "target/fmu")]
         out: PathBuf,
-        /// The FMU shared library to package (default: libpendulum_fmu.so beside this executable,
-        /// which `cargo run --release` builds).
+        /// An FMI platform to put a binary in each FMU for: linux64 (x86-64 Linux, glibc 2.17
+        /// or newer; the default) or win64 (x86-64 Windows 10 or newer; needs the cross
+        /// toolchain of scripts/install-win64-toolchain.sh). Repeatable. Each binary is built by
+        /// scripts/build-fmu-library.sh.
+        #[arg(long = "platform", value_name = "NAME", default_value = "linux64")]
+        platforms: Vec<String>,
+        /// A linux64 shared library to package instead of building the portable one (export
+        /// then says which glibc it needs, loudly when that is newer than 2.17).
         #[arg(long)]
         library: Option<PathBuf>,
     },
@@ -301,32 +307,20 @@ fn sweep(args: SweepArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn default_library() -> Result<PathBuf, String> {
-    let exe = std::env::current_exe().map_err(|e| format!("cannot locate this executable: {e}"))?;
-    let dir = exe.parent().ok_or("this executable has no directory")?;
-    Ok(dir.join("libpendulum_fmu.so"))
-}
-
-fn export(out: PathBuf, library: Option<PathBuf>) -> Result<(), String> {
-    let library = match library {
-        Some(l) => l,
-        None => default_library()?,
-    };
-    if !library.is_file() {
-        return Err(format!(
-            "the FMU library {} does not exist: build it with `cargo build --release` (or pass --library)",
-            library.display()
-        ));
-    }
+fn export(out: PathBuf, platforms: Vec<String>, library: Option<PathBuf>) -> Result<(), String> {
+    let binaries = platform_binaries(&platforms, library)?;
+    let carried: Vec<package::Platform> = binaries.iter().map(|b| b.platform).collect();
     for factory in REGISTRY {
         let info = factory.info;
         let html = documentation::index_html(info, &package::description_of(info));
-        let path = package::write_fmu(info, &library, &out, &html).map_err(|e| e.to_string())?;
+        let path =
+            package::write_fmu_for(info, &binaries, &out, &html).map_err(|e| e.to_string())?;
         println!(
-            "wrote {} ({} {})",
+            "wrote {} ({} {}; {})",
             path.display(),
             info.model_identifier,
-            info.guid
+            info.guid,
+            names(&carried)
         );
     }
     let ssp = master::ssp::write_pendulum_lqr(&out)?;
@@ -334,10 +328,130 @@ fn export(out: PathBuf, library: Option<PathBuf>) -> Result<(), String> {
         "wrote {} (LqrController + InvertedPendulum, SSP 1.0)",
         ssp.display()
     );
-    for path in figures::cross_check::write_all(&out)? {
-        println!("wrote {} (FMI cross-check)", path.display());
+    match package::Platform::current() {
+        // The cross-check results are computed by running the FMUs just written.
+        Some(here) if carried.contains(&here) => {
+            for path in figures::cross_check::write_all(&out)? {
+                println!("wrote {} (FMI cross-check)", path.display());
+            }
+        }
+        _ => eprintln!(
+            "note: no FMI cross-check files written: the FMUs carry no binary for this machine ({})",
+            package::Platform::current_name()
+        ),
     }
     Ok(())
+}
+
+fn names(platforms: &[package::Platform]) -> String {
+    let names: Vec<&str> = platforms.iter().map(|p| p.name()).collect();
+    names.join(" + ")
+}
+
+/// The binary of each requested platform (each built once, in `Platform::ALL` order).
+fn platform_binaries(
+    requested: &[String],
+    library: Option<PathBuf>,
+) -> Result<Vec<package::Binary>, String> {
+    let mut platforms = requested
+        .iter()
+        .map(|name| package::Platform::parse(name))
+        .collect::<Result<Vec<_>, _>>()?;
+    platforms.sort();
+    platforms.dedup();
+    if library.is_some() && !platforms.contains(&package::Platform::Linux64) {
+        return Err("--library is the linux64 library: add --platform linux64".into());
+    }
+    platforms
+        .into_iter()
+        .map(|platform| {
+            let given = library
+                .clone()
+                .filter(|_| platform == package::Platform::Linux64);
+            let binary = package::Binary {
+                platform,
+                library: match &given {
+                    Some(path) => path.clone(),
+                    None => build_library(platform)?,
+                },
+            };
+            check_binary(&binary, given.is_some())?;
+            Ok(binary)
+        })
+        .collect()
+}
+
+/// Runs scripts/build-fmu-library.sh of the source tree this executable was built from; its
+/// progress goes to stderr, the library's path is the last line of its stdout.
+fn build_library(platform: package::Platform) -> Result<PathBuf, String> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/build-fmu-library.sh");
+    if !script.is_file() {
+        return Err(format!(
+            "cannot build the {} library: {} is missing (export builds from the source tree it was compiled in; pass --library PATH for linux64)",
+            platform.name(),
+            script.display()
+        ));
+    }
+    let output = std::process::Command::new("bash")
+        .arg(&script)
+        .arg(platform.name())
+        .stderr(std::process::Stdio::inherit())
+        .output()
+        .map_err(|e| format!("cannot run {}: {e}", script.display()))?;
+    if !output.status.success() {
+        return Err(format!(
+            "building the {} library failed ({} {}: {})",
+            platform.name(),
+            script.display(),
+            platform.name(),
+            output.status
+        ));
+    }
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let path = stdout.lines().last().unwrap_or_default().trim();
+    match Path::new(path) {
+        p if p.is_file() => Ok(p.to_path_buf()),
+        _ => Err(format!(
+            "{} {} did not produce a library (it printed {path:?})",
+            script.display(),
+            platform.name()
+        )),
+    }
+}
+
+/// Refuses a binary of the wrong format, and a built linux64 one needing glibc above 2.17; a
+/// `--library` given by the user above 2.17 is packaged with a warning that says so.
+fn check_binary(binary: &package::Binary, given: bool) -> Result<(), String> {
+    let shown = binary.library.display();
+    let bytes = std::fs::read(&binary.library)
+        .map_err(|e| format!("cannot read the FMU library {shown}: {e}"))?;
+    match binary.platform {
+        package::Platform::Win64 if !bytes.starts_with(b"MZ") => {
+            Err(format!("{shown} is not a Windows DLL"))
+        }
+        package::Platform::Win64 => Ok(()),
+        package::Platform::Linux64 => {
+            let needs = package::elf::version_needs(&bytes)
+                .map_err(|e| format!("{shown} is not a linux64 shared library: {e}"))?;
+            let floor = package::elf::GLIBC_FLOOR;
+            match package::elf::newest_glibc(&needs) {
+                Some(needed) if needed > floor && !given => Err(format!(
+                    "{shown} needs glibc {needed}, newer than the {floor} the FMUs promise: not packaged"
+                )),
+                Some(needed) if needed > floor => {
+                    eprintln!(
+                        "warning: {shown} needs glibc {needed} or newer (portable FMUs need at most {floor}): these FMUs load only on Linux with glibc {needed}+; `export` without --library builds a portable binary"
+                    );
+                    Ok(())
+                }
+                needed => {
+                    let needed = needed.map_or("no versioned glibc".into(), |v| format!("glibc {v}+"));
+                    println!("linux64 binary {shown}: needs {needed}");
+                    Ok(())
+                }
+            }
+        }
+    }
 }
 
 fn run_figures(out: PathBuf, fmu_dir: PathBuf) -> Result<(), String> {
@@ -463,7 +577,11 @@ fn simulate(args: SimulateArgs) -> Result<(), String> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Export { out, library } => export(out, library),
+        Command::Export {
+            out,
+            platforms,
+            library,
+        } => export(out, platforms, library),
         Command::Figures { out, fmu_dir } => run_figures(out, fmu_dir),
         Command::Simulate {
             fmus,

@@ -11,10 +11,12 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 FMU_DIR = ROOT / "target" / "fmu"
 MODELS = ["InvertedPendulum", "LqrController", "InvertedPendulumLqr"]
-# The C runtime and nothing else (README: "needs only libc, libm, libgcc_s and the dynamic loader").
-ALLOWED_NEEDED = {"libc.so.6", "libm.so.6", "libgcc_s.so.1", "ld-linux-x86-64.so.2"}
-# The oldest glibc the README promises.
-OLDEST_GLIBC = (2, 35)
+# The C runtime and nothing else (README: "needs only glibc's libraries and the dynamic loader").
+# libpthread and libdl: separate libraries up to glibc 2.33 (stubs since 2.34), so a binary for
+# glibc 2.17 names them.
+ALLOWED_NEEDED = {"libc.so.6", "libm.so.6", "libgcc_s.so.1", "libpthread.so.0", "libdl.so.2", "ld-linux-x86-64.so.2"}
+# The oldest glibc the README promises (the manylinux2014 baseline).
+OLDEST_GLIBC = (2, 17)
 
 
 def extract_binary(model: str, tmp_path: Path) -> Path:
@@ -42,6 +44,12 @@ def test_binary_runs_on_the_oldest_glibc_the_readme_names(model, tmp_path):
     versions = {tuple(int(p) for p in v.split(".")) for v in re.findall(r"GLIBC_([0-9.]+)", symbols)}
     assert versions, "no versioned glibc symbols found"
     assert max(versions) <= OLDEST_GLIBC, f"needs glibc {max(versions)}, the README says {OLDEST_GLIBC}"
+    # The version needs of the ELF itself (.gnu.version_r: what the dynamic loader checks).
+    private = subprocess.run(["objdump", "-p", str(so)], check=True, capture_output=True, text=True).stdout
+    references = private.split("Version References:", 1)
+    assert len(references) == 2, "objdump -p lists no version references"
+    needs = {tuple(int(p) for p in v.split(".")[:2]) for v in re.findall(r"GLIBC_([0-9.]+)", references[1])}
+    assert needs and max(needs) <= OLDEST_GLIBC, f"version needs {sorted(needs)} exceed {OLDEST_GLIBC}"
     readme = (ROOT / "README.md").read_text()
     assert f"glibc {OLDEST_GLIBC[0]}.{OLDEST_GLIBC[1]}" in readme
 

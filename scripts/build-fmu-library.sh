@@ -1,0 +1,93 @@
+#!/usr/bin/env bash
+# Builds the FMU shared library for one FMI platform and prints its path on the last line of
+# stdout. `cargo run --release -- export` runs it (one call per --platform); it can also be run
+# by hand. Build tools are installed outside the clone, keyed by version, in
+# ${XDG_CACHE_HOME:-$HOME/.cache}/pendulum-fmu (override: PENDULUM_FMU_CACHE).
+#
+#   linux64  cargo-zigbuild for x86_64-unknown-linux-gnu.2.17: zig links against glibc 2.17's
+#            symbol versions, so the .so loads on every x86-64 Linux with glibc 2.17 or newer.
+#            ziglang and cargo-zigbuild come from PyPI (pinned below), installed on first use.
+#   win64    x86_64-pc-windows-gnu with Debian's rustc-web (std built from source) and
+#            gcc-mingw-w64-x86-64 as linker: install them first with
+#            scripts/install-win64-toolchain.sh (this script does not, it needs root).
+#
+# Usage: scripts/build-fmu-library.sh linux64|win64
+set -euo pipefail
+
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+CACHE="${PENDULUM_FMU_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/pendulum-fmu}"
+TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target}"
+ZIG_VERSION=0.15.1
+ZIGBUILD_VERSION=0.24.0
+say() { printf '%s\n' "$*" >&2; }
+fail() { say "error: $*"; exit 1; }
+
+python_with_pip() {
+    local py
+    for py in "${PYTHON:-}" python3 python3.11 python; do
+        [[ -n "$py" ]] && command -v "$py" >/dev/null 2>&1 && "$py" -m pip --version >/dev/null 2>&1 &&
+            { printf '%s\n' "$py"; return 0; }
+    done
+    return 1
+}
+
+install_zigbuild() {
+    # Prints the folder holding bin/cargo-zigbuild and ziglang/zig.
+    local dir="$CACHE/zigbuild-$ZIGBUILD_VERSION-zig-$ZIG_VERSION" py
+    if [[ ! -f "$dir/.complete" ]]; then
+        py=$(python_with_pip) || fail "the linux64 build (glibc 2.17) needs Python 3 with pip, to install ziglang==$ZIG_VERSION and cargo-zigbuild==$ZIGBUILD_VERSION from PyPI"
+        say "installing ziglang $ZIG_VERSION and cargo-zigbuild $ZIGBUILD_VERSION (PyPI) into $dir"
+        rm -rf "$dir.partial"
+        "$py" -m pip install --disable-pip-version-check --no-input -q --target "$dir.partial" \
+            "ziglang==$ZIG_VERSION" "cargo-zigbuild==$ZIGBUILD_VERSION" >&2
+        touch "$dir.partial/.complete"
+        rm -rf "$dir"
+        mv "$dir.partial" "$dir"
+    fi
+    printf '%s\n' "$dir"
+}
+
+build_linux64() {
+    local tools
+    tools=$(install_zigbuild)
+    say "building the linux64 FMU library for glibc 2.17 (cargo zigbuild)"
+    (cd "$ROOT" && PATH="$tools/bin:$PATH" CARGO_ZIGBUILD_ZIG_PATH="$tools/ziglang/zig" \
+        cargo zigbuild --release --lib --target x86_64-unknown-linux-gnu.2.17 >&2)
+    printf '%s\n' "$TARGET_DIR/x86_64-unknown-linux-gnu/release/libpendulum_fmu.so"
+}
+
+win64_toolchain() {
+    # Prints the unpacked rustc-web folder; fails naming what is missing.
+    local version dir
+    command -v x86_64-w64-mingw32-gcc >/dev/null ||
+        fail "the win64 build needs the linker x86_64-w64-mingw32-gcc (Debian package gcc-mingw-w64-x86-64): run scripts/install-win64-toolchain.sh"
+    version=$(apt-cache policy rustc-web 2>/dev/null | sed -n 's/^ *Candidate: //p')
+    dir="$CACHE/rust-web-$version"
+    [[ -n "$version" && -f "$dir/.complete" ]] ||
+        fail "the win64 build needs Debian's rustc-web ${version:-(unknown version)} unpacked in $dir: run scripts/install-win64-toolchain.sh"
+    printf '%s\n' "$dir"
+}
+
+build_win64() {
+    local tc bin version
+    tc=$(win64_toolchain)
+    bin="$tc/root/usr/bin"
+    version=$(basename "$tc")
+    # std is built from source for the target, once per toolchain version, in a target folder
+    # outside the clone (keyed by that version) so that a new clone reuses it.
+    local target_dir="$CACHE/win64-target-${version#rust-web-}"
+    say "building the win64 FMU library (rustc-web ${version#rust-web-}, -Zbuild-std, mingw-w64)"
+    (cd "$ROOT" && env RUSTC_BOOTSTRAP=1 RUSTC="$bin/rustc" \
+        LD_LIBRARY_PATH="$tc/root/usr/lib/x86_64-linux-gnu${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" \
+        CARGO_TARGET_X86_64_PC_WINDOWS_GNU_LINKER=x86_64-w64-mingw32-gcc \
+        CARGO_TARGET_DIR="$target_dir" \
+        "$bin/cargo" build --release --lib --target x86_64-pc-windows-gnu \
+        -Zbuild-std=std,panic_unwind ${WIN64_CARGO_ARGS:-} >&2)
+    printf '%s\n' "$target_dir/x86_64-pc-windows-gnu/release/pendulum_fmu.dll"
+}
+
+case "${1:-}" in
+    linux64) build_linux64 ;;
+    win64) build_win64 ;;
+    *) fail "usage: $0 linux64|win64" ;;
+esac

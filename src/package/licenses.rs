@@ -1,0 +1,75 @@
+//! `documentation/licenses/` of each FMU: the licences of what its binaries link statically
+//! (Rust's std and the crates; on linux64 also LLVM's libunwind and zig's compiler_rt, on win64
+//! the mingw-w64 runtime and libgcc). The texts live in
+//! the repository's `licenses/` folder and are compiled in, so an FMU never depends on the
+//! machine that exported it.
+
+use super::Platform;
+
+/// Licence files of every FMU (the README lists what each one covers).
+const COMMON: [(&str, &str); 6] = [
+    ("MIT.txt", include_str!("../../licenses/MIT.txt")),
+    (
+        "Apache-2.0.txt",
+        include_str!("../../licenses/Apache-2.0.txt"),
+    ),
+    ("MIT-zip.txt", include_str!("../../licenses/MIT-zip.txt")),
+    (
+        "MIT-quick-xml.txt",
+        include_str!("../../licenses/MIT-quick-xml.txt"),
+    ),
+    (
+        "MIT-simd-adler32.txt",
+        include_str!("../../licenses/MIT-simd-adler32.txt"),
+    ),
+    (
+        "ISC-libloading.txt",
+        include_str!("../../licenses/ISC-libloading.txt"),
+    ),
+];
+
+/// Licence files added when the FMU carries a linux64 binary.
+const LINUX64: [(&str, &str); 2] = [
+    (
+        "LLVM-exception.txt",
+        include_str!("../../licenses/LLVM-exception.txt"),
+    ),
+    ("MIT-zig.txt", include_str!("../../licenses/MIT-zig.txt")),
+];
+
+/// Licence files added when the FMU carries a win64 binary.
+const WIN64: [(&str, &str); 2] = [
+    (
+        "mingw-w64-runtime.txt",
+        include_str!("../../licenses/mingw-w64-runtime.txt"),
+    ),
+    (
+        "GCC-exception-3.1.txt",
+        include_str!("../../licenses/GCC-exception-3.1.txt"),
+    ),
+];
+
+const README: &str = include_str!("../../licenses/README.txt");
+const README_LINUX64: &str = include_str!("../../licenses/README-linux64.txt");
+const README_WIN64: &str = include_str!("../../licenses/README-win64.txt");
+
+/// `(file name, text)` of `documentation/licenses/` for an FMU carrying `platforms`.
+pub fn files(platforms: &[Platform]) -> Vec<(String, String)> {
+    let mut readme = README.to_string();
+    let mut texts: Vec<(&str, &str)> = COMMON.to_vec();
+    for platform in Platform::ALL.into_iter().filter(|p| platforms.contains(p)) {
+        let (section, extra): (&str, &[(&str, &str)]) = match platform {
+            Platform::Linux64 => (README_LINUX64, &LINUX64),
+            Platform::Win64 => (README_WIN64, &WIN64),
+        };
+        readme.push_str(section);
+        texts.extend_from_slice(extra);
+    }
+    let mut files = vec![("README.txt".to_string(), readme)];
+    files.extend(
+        texts
+            .into_iter()
+            .map(|(n, t)| (n.to_string(), t.to_string())),
+    );
+    files
+}
