@@ -11,7 +11,8 @@
 #            gcc-mingw-w64-x86-64 as linker: install them first with
 #            scripts/install-win64-toolchain.sh (this script does not, it needs root).
 #
-# Usage: scripts/build-fmu-library.sh linux64|win64
+# Usage: scripts/build-fmu-library.sh linux64|win64|win64-exe (win64-exe: the CLI as
+# pendulum-fmu.exe, for the tests under wine)
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -68,7 +69,8 @@ win64_toolchain() {
     printf '%s\n' "$dir"
 }
 
-build_win64() {
+cargo_win64() {
+    # $@: what to build (--lib or --bin NAME); prints the target folder of the build.
     local tc bin version
     tc=$(win64_toolchain)
     bin="$tc/root/usr/bin"
@@ -76,18 +78,29 @@ build_win64() {
     # std is built from source for the target, once per toolchain version, in a target folder
     # outside the clone (keyed by that version) so that a new clone reuses it.
     local target_dir="$CACHE/win64-target-${version#rust-web-}"
-    say "building the win64 FMU library (rustc-web ${version#rust-web-}, -Zbuild-std, mingw-w64)"
+    say "building $* for win64 (rustc-web ${version#rust-web-}, -Zbuild-std, mingw-w64)"
     (cd "$ROOT" && env RUSTC_BOOTSTRAP=1 RUSTC="$bin/rustc" \
         LD_LIBRARY_PATH="$tc/root/usr/lib/x86_64-linux-gnu${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" \
         CARGO_TARGET_X86_64_PC_WINDOWS_GNU_LINKER=x86_64-w64-mingw32-gcc \
+        CARGO_TARGET_X86_64_PC_WINDOWS_GNU_RUSTFLAGS="-C link-arg=-s" \
         CARGO_TARGET_DIR="$target_dir" \
-        "$bin/cargo" build --release --lib --target x86_64-pc-windows-gnu \
-        -Zbuild-std=std,panic_unwind ${WIN64_CARGO_ARGS:-} >&2)
-    printf '%s\n' "$target_dir/x86_64-pc-windows-gnu/release/pendulum_fmu.dll"
+        "$bin/cargo" build --release --target x86_64-pc-windows-gnu \
+        -Zbuild-std=std,panic_unwind "$@" >&2)
+    printf '%s\n' "$target_dir/x86_64-pc-windows-gnu/release"
+}
+
+build_win64() {
+    printf '%s\n' "$(cargo_win64 --lib)/pendulum_fmu.dll"
+}
+
+build_win64_exe() {
+    # Not shipped: the simulate master for Windows, which tests/python/test_win64.py runs under wine.
+    printf '%s\n' "$(cargo_win64 --bin pendulum-fmu)/pendulum-fmu.exe"
 }
 
 case "${1:-}" in
     linux64) build_linux64 ;;
     win64) build_win64 ;;
-    *) fail "usage: $0 linux64|win64" ;;
+    win64-exe) build_win64_exe ;;
+    *) fail "usage: $0 linux64|win64|win64-exe" ;;
 esac

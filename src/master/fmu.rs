@@ -274,7 +274,8 @@ pub struct Fmu {
 }
 
 impl Fmu {
-    /// Unpacks `path`, reads its model description and loads its Linux x86-64 binary.
+    /// Unpacks `path`, reads its model description and loads the binary of the platform this
+    /// process runs on (linux64 or win64).
     pub fn load(path: &Path) -> Result<Fmu, String> {
         let shown = path.display();
         if !path.exists() {
@@ -313,29 +314,14 @@ impl Fmu {
             .map_err(|_| format!("{shown}: modelDescription.xml is not UTF-8"))?;
         let description = ModelDescription::parse(&xml).map_err(|e| format!("{shown}: {e}"))?;
 
-        let platform_dir = dir.0.join("binaries").join("linux64");
-        let so = platform_dir.join(format!("{}.so", description.model_identifier));
-        if !so.is_file() {
-            let platforms: Vec<String> = std::fs::read_dir(dir.0.join("binaries"))
-                .map(|entries| {
-                    entries
-                        .filter_map(|e| e.ok())
-                        .map(|e| e.file_name().to_string_lossy().into_owned())
-                        .collect()
-                })
-                .unwrap_or_default();
-            return Err(format!(
-                "{shown} has no binary for this platform: binaries/linux64/{}.so is missing (platforms in the FMU: {})",
-                description.model_identifier,
-                if platforms.is_empty() { "none".to_string() } else { platforms.join(", ") }
-            ));
-        }
+        let (platform, binary) = binary_of_this_platform(&dir.0, &description.model_identifier)
+            .map_err(|missing| format!("{shown} {missing}"))?;
         // SAFETY: loading a shared library runs its initialisers; that is what every FMI importer
         // does with the binary of the FMU it was asked to run, and the user chose this FMU.
-        let library = unsafe { Library::new(&so) }.map_err(|e| {
+        let library = unsafe { Library::new(&binary) }.map_err(|e| {
             format!(
-                "cannot load binaries/linux64/{}.so of {shown}: {e}",
-                description.model_identifier
+                "cannot load binaries/{platform}/{} of {shown}: {e}",
+                file_name(&binary)
             )
         })?;
         let api = Api {
@@ -385,13 +371,64 @@ impl Fmu {
     }
 }
 
+/// The FMI platform folder and file of the binary this process can load (`binaries/linux64/*.so`
+/// on x86-64 Linux, `binaries/win64/*.dll` on x86-64 Windows); else an error naming the platforms
+/// the FMU has.
+fn binary_of_this_platform(
+    unpacked: &Path,
+    model_identifier: &str,
+) -> Result<(&'static str, PathBuf), String> {
+    let here = crate::package::Platform::current();
+    let binary = here.map(|p| {
+        let path = unpacked.join(p.binary_entry(model_identifier));
+        (p.name(), path)
+    });
+    match binary {
+        Some((name, path)) if path.is_file() => Ok((name, path)),
+        _ => {
+            let mut platforms: Vec<String> = std::fs::read_dir(unpacked.join("binaries"))
+                .map(|entries| {
+                    entries
+                        .filter_map(|e| e.ok())
+                        .map(|e| e.file_name().to_string_lossy().into_owned())
+                        .collect()
+                })
+                .unwrap_or_default();
+            platforms.sort();
+            let wanted = match here {
+                Some(p) => p.binary_entry(model_identifier),
+                None => format!("binaries/{}", crate::package::Platform::current_name()),
+            };
+            Err(format!(
+                "has no binary for this platform ({}): {wanted} is missing (platforms in the FMU: {})",
+                crate::package::Platform::current_name(),
+                if platforms.is_empty() { "none".to_string() } else { platforms.join(", ") }
+            ))
+        }
+    }
+}
+
+fn file_name(path: &Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
 /// `file:///absolute/path` with the characters outside RFC 3986's unreserved set and `/`
 /// percent-encoded.
 fn file_uri(path: &Path) -> String {
     let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
     let mut uri = String::from("file://");
-    for byte in absolute.to_string_lossy().bytes() {
-        if byte.is_ascii_alphanumeric() || b"/-._~".contains(&byte) {
+    let mut text = absolute.to_string_lossy().into_owned();
+    if cfg!(windows) {
+        // C:\dir\resources -> file:///C:/dir/resources (RFC 8089, appendix E.2).
+        text = format!("/{}", text.trim_start_matches(r"\\?\").replace('\\', "/"));
+    }
+    for byte in text.bytes() {
+        if byte.is_ascii_alphanumeric()
+            || b"/-._~".contains(&byte)
+            || (cfg!(windows) && byte == b':')
+        {
             uri.push(byte as char);
         } else {
             uri.push_str(&format!("%{byte:02X}"));
@@ -578,10 +615,11 @@ impl<'a> Instance<'a> {
         lock(live_sinks()).insert(env as usize);
         // SAFETY: `logger` is declared with the five fixed parameters of fmi2CallbackLogger plus
         // one `*const c_char` standing for the first variadic argument (Rust stable cannot define
-        // a C-variadic function). On the x86_64 System V ABI (the only platform this master loads
-        // binaries for: binaries/linux64) variadic arguments of integer/pointer class are passed
-        // exactly like fixed ones (the 6th integer argument in %r9; %al, the vector-register
-        // count of a variadic call, is ignored by a non-variadic callee), so calling `logger`
+        // a C-variadic function). On the x86_64 System V ABI (binaries/linux64) variadic arguments of
+        // integer/pointer class are passed exactly like fixed ones (the 6th integer argument in
+        // %r9; %al, the vector-register count of a variadic call, is ignored by a non-variadic
+        // callee), and on the Windows x64 ABI (binaries/win64) too (the 6th argument in the same
+        // stack slot either way), so calling `logger`
         // through the variadic pointer type reads that argument correctly. `logger` reads `arg0`
         // only when the format is exactly "%s", where a printf-style call passes one string
         // (our FMUs always log that way). LIMITATION: for any other format the message shown is

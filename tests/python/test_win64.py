@@ -1,0 +1,174 @@
+"""The win64 binary of every FMU, run where it will run: under wine (Debian's wine64).
+
+(a) tests/windows/fmi_master.c, one C master built twice (mingw-w64 for win64, gcc for linux64),
+    runs example 4, figure 8 (fmi2Discard) and a hostile subset on the DLL under wine and on the
+    .so natively: the outputs (every double as its 64 bits) must be equal.
+(b) The project's own master cross-compiled as pendulum-fmu.exe runs every .fmu and the .ssp
+    under wine: its CSVs must equal the linux64 master's.
+
+Wine 8.0 lacks bcryptprimitives.dll (Windows 10+ has it; Rust's std imports ProcessPrng from it):
+a test-only shim (tests/windows/bcryptprimitives_shim.c) is put beside the test executables, never
+into an FMU. tests/run.sh installs wine64 and the cross toolchain and exports with
+`--platform linux64 --platform win64` before pytest.
+"""
+
+import os
+import re
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from fmu_helpers import MODELS, REPO_ROOT
+
+FMU_DIR = REPO_ROOT / "target" / "fmu"
+NATIVE_MASTER = REPO_ROOT / "target" / "release" / "pendulum-fmu"
+SOURCES = REPO_ROOT / "tests" / "windows"
+# System DLLs of Windows 10+ (and the mingw C runtime msvcrt.dll, part of Windows).
+SYSTEM_DLLS = {"kernel32.dll", "ntdll.dll", "msvcrt.dll", "bcryptprimitives.dll", "userenv.dll",
+               "ws2_32.dll", "advapi32.dll", "api-ms-win-core-synch-l1-2-0.dll"}
+
+
+def wine_binary():
+    for candidate in (os.environ.get("WINE"), "/usr/lib/wine/wine64", shutil.which("wine64"), shutil.which("wine")):
+        if candidate and Path(candidate).is_file():
+            return candidate
+    pytest.fail("wine is missing: `apt-get install wine64` (tests/run.sh does it)", pytrace=False)
+
+
+def tool(name):
+    path = shutil.which(name)
+    if not path:
+        pytest.fail(f"{name} is missing: scripts/install-win64-toolchain.sh installs it", pytrace=False)
+    return path
+
+
+def windows_path(path):
+    return "Z:" + str(Path(path).resolve()).replace("/", "\\")
+
+
+@pytest.fixture(scope="session")
+def wine(tmp_path_factory):
+    """A function running a Windows executable under wine in a fresh prefix (argv as given)."""
+    binary = wine_binary()
+    env = dict(os.environ, WINEPREFIX=str(tmp_path_factory.mktemp("wineprefix")), WINEDEBUG="-all",
+               WINEDLLOVERRIDES="mscoree,mshtml=")
+
+    def run(exe, *args, check=True):
+        done = subprocess.run([binary, str(exe), *map(str, args)], capture_output=True, text=True,
+                              env=env, timeout=300)
+        if check:
+            assert done.returncode == 0, f"{exe} {args} under wine: exit {done.returncode}\n{done.stderr}"
+        return done
+
+    return run
+
+
+@pytest.fixture(scope="session")
+def windows_bin(tmp_path_factory):
+    """A folder with fmi_master.exe, pendulum-fmu.exe and the test-only bcryptprimitives shim."""
+    folder = tmp_path_factory.mktemp("win64-bin")
+    gcc = tool("x86_64-w64-mingw32-gcc")
+    subprocess.run([gcc, "-O2", "-Wall", "-Werror", "-o", folder / "fmi_master.exe", SOURCES / "fmi_master.c"],
+                   check=True)
+    subprocess.run([gcc, "-O2", "-shared", "-o", folder / "bcryptprimitives.dll",
+                    SOURCES / "bcryptprimitives_shim.c", "-ladvapi32"], check=True)
+    build = subprocess.run(["bash", REPO_ROOT / "scripts" / "build-fmu-library.sh", "win64-exe"],
+                           capture_output=True, text=True, timeout=1800)
+    assert build.returncode == 0, build.stderr
+    shutil.copy(build.stdout.strip().splitlines()[-1], folder / "pendulum-fmu.exe")
+    return folder
+
+
+@pytest.fixture(scope="session")
+def native_c_master(tmp_path_factory):
+    exe = tmp_path_factory.mktemp("linux64-bin") / "fmi_master"
+    subprocess.run(["gcc", "-O2", "-Wall", "-Werror", "-o", exe, SOURCES / "fmi_master.c", "-ldl", "-lm"],
+                   check=True)
+    return exe
+
+
+def fmu_path(model):
+    path = FMU_DIR / f"{model}.fmu"
+    assert path.is_file(), f"{path} is missing: run `cargo run --release -- export --platform linux64 --platform win64`"
+    return path
+
+
+@pytest.fixture(scope="session")
+def unpacked_closed_loop(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("InvertedPendulumLqr")
+    with zipfile.ZipFile(fmu_path("InvertedPendulumLqr")) as z:
+        z.extractall(folder)
+    guid = re.search(r'guid="([^"]+)"', (folder / "modelDescription.xml").read_text()).group(1)
+    return folder, guid
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_every_fmu_carries_linux64_and_win64_and_never_the_shim(model):
+    with zipfile.ZipFile(fmu_path(model)) as z:
+        names = set(z.namelist())
+    assert f"binaries/linux64/{model}.so" in names
+    assert f"binaries/win64/{model}.dll" in names
+    assert sum(n.endswith("modelDescription.xml") for n in names) == 1
+    assert not [n for n in names if "bcryptprimitives" in n.lower()], names
+    assert "documentation/licenses/mingw-w64-runtime.txt" in names
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_win64_dll_exports_the_fmi_functions_and_imports_system_dlls_only(model, tmp_path):
+    with zipfile.ZipFile(fmu_path(model)) as z:
+        dll = Path(z.extract(f"binaries/win64/{model}.dll", tmp_path))
+    dump = subprocess.run([tool("x86_64-w64-mingw32-objdump"), "-p", dll], check=True, capture_output=True,
+                          text=True).stdout
+    assert "file format pei-x86-64" in dump
+    imports = {name.lower() for name in re.findall(r"DLL Name: (\S+)", dump)}
+    assert imports and imports <= SYSTEM_DLLS, f"non-system imports: {imports - SYSTEM_DLLS}"
+    exports = set(re.findall(r"\]\s+(fmi2\w+)$", dump, re.MULTILINE))
+    assert len(exports) == 44, sorted(exports)
+
+
+def test_c_master_gets_the_same_bits_from_win64_under_wine_as_from_linux64(
+        unpacked_closed_loop, windows_bin, native_c_master, wine):
+    folder, guid = unpacked_closed_loop
+    linux = subprocess.run([native_c_master, folder / "binaries/linux64/InvertedPendulumLqr.so", guid,
+                            (folder / "resources").as_uri()], check=True, capture_output=True, text=True).stdout
+    windows = wine(windows_bin / "fmi_master.exe", windows_path(folder / "binaries/win64/InvertedPendulumLqr.dll"),
+                   guid, "file:///" + windows_path(folder / "resources").replace("\\", "/")).stdout
+    assert windows.replace("\r\n", "\n") == linux
+    lines = dict(line.split(" ", 1) for line in linux.splitlines() if not line.startswith("hostile"))
+    assert lines["example4"].startswith("status=0 steps=1000 ")
+    # Figure 8: the pendulum falls, the FMU answers fmi2Discard (2) and reports itself terminated.
+    assert re.match(r"status=2 steps=\d+ terminated=1 ", lines["figure8"]), lines["figure8"]
+    hostile = dict(line.split(" ", 1)[1].split("=") for line in linux.splitlines() if line.startswith("hostile"))
+    assert hostile.pop("null_guid_instantiate") == "NULL"
+    assert hostile.pop("messages_logged") == "yes"
+    assert hostile and all(status == "3" for status in hostile.values()), hostile  # fmi2Error, no crash
+
+
+SIMULATIONS = {
+    "InvertedPendulum": ["--set", "theta=0.3", "--set", "F=0.2"],
+    "LqrController": ["--set", "theta=0.2"],
+    "InvertedPendulumLqr": [],
+    "figure8": ["--set", "x=0", "--set", "x_dot=0", "--set", "theta=1.5"],
+}
+
+
+@pytest.mark.parametrize("case", [*SIMULATIONS, "ssp"])
+def test_simulate_exe_under_wine_writes_the_csv_of_the_linux64_master(case, windows_bin, wine, tmp_path):
+    if case == "ssp":
+        source, extra = FMU_DIR / "InvertedPendulumLqr.ssp", []
+    else:
+        source, extra = fmu_path("InvertedPendulumLqr" if case == "figure8" else case), SIMULATIONS[case]
+    assert source.is_file(), source
+    assert NATIVE_MASTER.is_file(), f"{NATIVE_MASTER} is missing: cargo build --release"
+    linux_csv, windows_csv = tmp_path / "linux64.csv", tmp_path / "win64.csv"
+    linux = subprocess.run([NATIVE_MASTER, "simulate", source, *extra, "--output", linux_csv],
+                           capture_output=True, text=True, timeout=300)
+    windows = wine(windows_bin / "pendulum-fmu.exe", "simulate", windows_path(source), *extra,
+                   "--output", windows_path(windows_csv), check=False)
+    assert windows.returncode == linux.returncode, windows.stderr
+    assert linux.returncode == (1 if case == "figure8" else 0), linux.stderr
+    assert len(linux_csv.read_text().splitlines()) > 100
+    assert windows_csv.read_bytes() == linux_csv.read_bytes()
