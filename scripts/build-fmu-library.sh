@@ -11,8 +11,9 @@
 #            gcc-mingw-w64-x86-64 as linker: install them first with
 #            scripts/install-win64-toolchain.sh (this script does not, it needs root).
 #
-# Usage: scripts/build-fmu-library.sh linux64|win64|win64-exe (win64-exe: the CLI as
-# pendulum-fmu.exe, for the tests under wine)
+# Usage: scripts/build-fmu-library.sh linux64|win64|win64-exe|win64-panic-probe
+# (win64-exe: the CLI as pendulum-fmu.exe; win64-panic-probe: a DLL with a test-only panic export;
+# both only for the tests under wine, never shipped)
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -77,7 +78,7 @@ cargo_win64() {
     version=$(basename "$tc")
     # std is built from source for the target, once per toolchain version, in a target folder
     # outside the clone (keyed by that version) so that a new clone reuses it.
-    local target_dir="$CACHE/win64-target-${version#rust-web-}"
+    local target_dir="$CACHE/win64-target-${version#rust-web-}${WIN64_TARGET_SUFFIX:-}"
     say "building $* for win64 (rustc-web ${version#rust-web-}, -Zbuild-std, mingw-w64)"
     (cd "$ROOT" && env RUSTC_BOOTSTRAP=1 RUSTC="$bin/rustc" \
         LD_LIBRARY_PATH="$tc/root/usr/lib/x86_64-linux-gnu${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" \
@@ -93,6 +94,12 @@ build_win64() {
     printf '%s\n' "$(cargo_win64 --lib)/pendulum_fmu.dll"
 }
 
+build_win64_panic_probe() {
+    # Not shipped: the DLL with the test-only export pendulumTestPanic (cargo feature panic-probe),
+    # in a target folder of its own so that the shipped DLL is never rebuilt with it.
+    printf '%s\n' "$(WIN64_TARGET_SUFFIX=-panic-probe cargo_win64 --lib --features panic-probe)/pendulum_fmu.dll"
+}
+
 build_win64_exe() {
     # Not shipped: the simulate master for Windows, which tests/python/test_win64.py runs under wine.
     printf '%s\n' "$(cargo_win64 --bin pendulum-fmu)/pendulum-fmu.exe"
@@ -102,5 +109,6 @@ case "${1:-}" in
     linux64) build_linux64 ;;
     win64) build_win64 ;;
     win64-exe) build_win64_exe ;;
-    *) fail "usage: $0 linux64|win64|win64-exe" ;;
+    win64-panic-probe) build_win64_panic_probe ;;
+    *) fail "usage: $0 linux64|win64|win64-exe|win64-panic-probe" ;;
 esac

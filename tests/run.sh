@@ -2,7 +2,9 @@
 # The project's single test command: builds the crate, exports the three FMUs, runs the Rust tests
 # and then the Python/fmpy suite (tests/python) in a project-local virtual environment (.venv).
 # Works on a fresh machine: it needs cargo and Python >= 3.11 (python3.11 or python3); PyPI is reached
-# through pip for the pinned packages of tests/python/requirements.txt.
+# through pip for the pinned packages of tests/python/requirements.txt. The FMUs carry linux64
+# (cargo-zigbuild from PyPI, cached in ~/.cache/pendulum-fmu) and win64 binaries: as root it
+# apt-gets the win64 cross toolchain (scripts/install-win64-toolchain.sh) and wine64.
 set -euo pipefail
 
 cd "$(dirname "${BASH_SOURCE[0]}")/.."

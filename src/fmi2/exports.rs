@@ -900,3 +900,12 @@ pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
         i.get_nominals(nominals)
     })
 }
+
+/// TEST-ONLY (cargo feature `panic-probe`, never in an exported FMU): panics inside the guard
+/// every FMI function runs in, so that a test can show the panic is caught and answered with
+/// `fmi2Error` and a log message on every platform (tests/python/test_win64.py, under wine).
+#[cfg(feature = "panic-probe")]
+#[no_mangle]
+pub extern "C" fn pendulumTestPanic(c: fmi2Component) -> fmi2Status {
+    with_instance(c, "pendulumTestPanic", |_| panic!("pendulumTestPanic"))
+}

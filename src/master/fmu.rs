@@ -1,5 +1,6 @@
 //! One FMU as an importer sees it: the `.fmu` unpacked into a temporary directory, its
-//! `modelDescription.xml` read, `binaries/linux64/<modelIdentifier>.so` loaded with `libloading`
+//! `modelDescription.xml` read, the binary of this platform (`binaries/linux64/<modelIdentifier>.so`
+//! or `binaries/win64/<modelIdentifier>.dll`) loaded with `libloading`
 //! and the FMI 2.0 functions the master needs resolved by name; and [`Instance`], one
 //! Co-Simulation instance of it with a logger that records what the FMU says.
 //!

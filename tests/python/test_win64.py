@@ -4,7 +4,8 @@
     runs example 4, figure 8 (fmi2Discard) and a hostile subset on the DLL under wine and on the
     .so natively: the outputs (every double as its 64 bits) must be equal.
 (b) The project's own master cross-compiled as pendulum-fmu.exe runs every .fmu and the .ssp
-    under wine: its CSVs must equal the linux64 master's.
+    under wine: its CSVs must equal the linux64 master's (times, rows and exit status exactly;
+    values to a few ulp, since the C runtimes' sin/cos may differ in the last bit).
 
 Wine 8.0 lacks bcryptprimitives.dll (Windows 10+ has it; Rust's std imports ProcessPrng from it):
 a test-only shim (tests/windows/bcryptprimitives_shim.c) is put beside the test executables, never
@@ -19,6 +20,7 @@ import subprocess
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from fmu_helpers import MODELS, REPO_ROOT
@@ -171,4 +173,60 @@ def test_simulate_exe_under_wine_writes_the_csv_of_the_linux64_master(case, wind
     assert windows.returncode == linux.returncode, windows.stderr
     assert linux.returncode == (1 if case == "figure8" else 0), linux.stderr
     assert len(linux_csv.read_text().splitlines()) > 100
-    assert windows_csv.read_bytes() == linux_csv.read_bytes()
+    assert_equal_to_a_few_ulp(windows_csv, linux_csv, diverged=case == "figure8")
+
+
+# The DLL takes sin, cos, exp, pow and _hypot from the C runtime (msvcrt.dll; under wine, wine's),
+# the .so from glibc: their last bits can differ (one value of InvertedPendulumLqr's 11 000 by one
+# ulp, seen with wine 8.0). Everything else must match exactly: same header, rows, times and
+# exit status, and values within ULPS units in the last place. Figure 8's last row is the last
+# finite state of a diverged motion (|theta| ~ 1e152): the sine of such an angle is different in
+# every C runtime (argument reduction), so that row is only checked to be finite.
+ULPS = 4
+
+
+def assert_equal_to_a_few_ulp(windows_csv, linux_csv, diverged):
+    windows_lines, linux_lines = windows_csv.read_text().splitlines(), linux_csv.read_text().splitlines()
+    assert windows_lines[0] == linux_lines[0] and len(windows_lines) == len(linux_lines)
+    ours = np.loadtxt(windows_csv, delimiter=",", skiprows=1, ndmin=2)
+    theirs = np.loadtxt(linux_csv, delimiter=",", skiprows=1, ndmin=2)
+    assert np.array_equal(ours[:, 0], theirs[:, 0]), "the time columns differ"
+    if diverged:
+        assert np.all(np.isfinite(ours[-1])) and np.all(np.isfinite(theirs[-1]))
+        ours, theirs = ours[:-1], theirs[:-1]
+    spacing = np.spacing(np.maximum(np.abs(ours), np.abs(theirs)))
+    ulps = np.abs(ours - theirs) / spacing
+    assert np.all(ulps <= ULPS), f"{np.count_nonzero(ulps > ULPS)} values differ by more than {ULPS} ulp"
+
+
+def test_a_panic_inside_the_win64_dll_is_caught_under_wine(unpacked_closed_loop, windows_bin, wine, tmp_path):
+    """The panic guard at the C boundary needs unwinding to work on Windows: a test-only build of
+    the DLL (cargo feature panic-probe, never exported) panics inside the guard."""
+    folder, guid = unpacked_closed_loop
+    build = subprocess.run(["bash", REPO_ROOT / "scripts" / "build-fmu-library.sh", "win64-panic-probe"],
+                           capture_output=True, text=True, timeout=1800)
+    assert build.returncode == 0, build.stderr
+    probe = tmp_path / "InvertedPendulumLqr.dll"
+    shutil.copy(build.stdout.strip().splitlines()[-1], probe)
+    run = wine(windows_bin / "fmi_master.exe", windows_path(probe), guid,
+               "file:///" + windows_path(folder / "resources").replace("\\", "/"), "--panic")
+    # fmi2Error (3), the panic's message through the logger, the instance refusing further steps.
+    assert run.stdout.strip() == "panic status=3 logged=yes do_step_after=3", run.stdout + run.stderr
+    with zipfile.ZipFile(fmu_path("InvertedPendulumLqr")) as z:
+        shipped = z.read("binaries/win64/InvertedPendulumLqr.dll")
+    assert b"pendulumTestPanic" not in shipped
+
+
+def test_a_win64_only_export_is_refused_by_the_linux_master_naming_the_platforms_it_has(tmp_path):
+    assert NATIVE_MASTER.is_file(), f"{NATIVE_MASTER} is missing: cargo build --release"
+    export = subprocess.run([NATIVE_MASTER, "export", "--platform", "win64", "--out", tmp_path],
+                            capture_output=True, text=True, timeout=1800)
+    assert export.returncode == 0, export.stderr
+    assert "no FMI cross-check files written" in export.stderr
+    with zipfile.ZipFile(tmp_path / "LqrController.fmu") as z:
+        assert not [n for n in z.namelist() if n.startswith("binaries/linux64")]
+    run = subprocess.run([NATIVE_MASTER, "simulate", tmp_path / "LqrController.fmu"], capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 1
+    assert ("has no binary for this platform (linux64): binaries/linux64/LqrController.so is missing "
+            "(platforms in the FMU: win64)") in run.stderr, run.stderr

@@ -3,8 +3,9 @@
  * (dlopen/dlsym). tests/python/test_win64.py runs both on the same FMU and compares their output,
  * which prints every double as its 64 bits in hex, so equal output means bit-identical results.
  *
- * Usage: fmi_master LIBRARY GUID RESOURCE_URI
- * (LIBRARY: binaries/<platform>/InvertedPendulumLqr.{dll,so} of the unpacked FMU.)
+ * Usage: fmi_master LIBRARY GUID RESOURCE_URI [--panic]
+ * (LIBRARY: binaries/<platform>/InvertedPendulumLqr.{dll,so} of the unpacked FMU. --panic: LIBRARY
+ * is the test-only build with pendulumTestPanic; only the panic is run.)
  */
 #include <math.h>
 #include <stdarg.h>
@@ -181,10 +182,24 @@ static void hostile(void) {
     printf("hostile messages_logged=%s\n", messages > 0 ? "yes" : "no");
 }
 
+/* A panic inside the FMU's guard: answered with a status and a log message, not a crash; the
+ * instance then refuses further calls. */
+static void panic_caught(void *library) {
+    Simple probe = (Simple)symbol(library, "pendulumTestPanic");
+    fmi2Component c = initialized("panic", -2.0, 2.0, 1.0);
+    fmi2Status status;
+    messages = 0;
+    status = probe(c);
+    printf("panic status=%d logged=%s", status,
+           messages > 0 && strstr(last_message, "pendulumTestPanic") ? "yes" : "no");
+    printf(" do_step_after=%d\n", api.do_step(c, 0.0, 0.01, 1));
+    api.free_instance(c);
+}
+
 int main(int argc, char **argv) {
     void *library;
-    if (argc != 4) {
-        fprintf(stderr, "usage: %s LIBRARY GUID RESOURCE_URI\n", argv[0]);
+    if (argc != 4 && !(argc == 5 && strcmp(argv[4], "--panic") == 0)) {
+        fprintf(stderr, "usage: %s LIBRARY GUID RESOURCE_URI [--panic]\n", argv[0]);
         return 2;
     }
     guid = argv[2];
@@ -207,6 +222,10 @@ int main(int argc, char **argv) {
     api.get_boolean_status = (BooleanStatus)symbol(library, "fmi2GetBooleanStatus");
     api.deserialize = (DeSerialize)symbol(library, "fmi2DeSerializeFMUstate");
 
+    if (argc == 5) {
+        panic_caught(library);
+        return 0;
+    }
     run("example4", -2.0, 2.0, 1.0, 1000);
     run("figure8", 0.0, 0.0, 1.5, 1000);
     hostile();
