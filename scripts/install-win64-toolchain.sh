@@ -9,7 +9,8 @@
 #   outside the clone, keyed by that version (rustc-web conflicts with Debian's rustc, so it is not
 #   installed as a package). std itself is then built by cargo -Zbuild-std (scripts/build-fmu-library.sh).
 #
-# Usage: scripts/install-win64-toolchain.sh   (prints the toolchain directory on stdout)
+# Usage: scripts/install-win64-toolchain.sh [--with-wine]   (prints the toolchain directory on stdout)
+#   --with-wine: also Debian's wine64, which the tests run the Windows binaries with.
 set -euo pipefail
 
 CACHE="${PENDULUM_FMU_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/pendulum-fmu}"
@@ -29,8 +30,20 @@ apt_install() {
         { apt-get update -q >&2 && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "${missing[@]}" >&2; }
 }
 
+refresh_stale_lists() {
+    # rustc-web is a stable/security update: as root, refresh package lists older than a day.
+    [[ $(id -u) -eq 0 ]] || return 0
+    if [[ -z $(find /var/lib/apt/lists -maxdepth 1 -name '*Packages*' -mmin -1440 2>/dev/null | head -n1) ]]; then
+        say "refreshing the apt package lists (apt-get update)"
+        apt-get update -q >&2
+    fi
+}
+
 command -v apt-get >/dev/null || fail "the win64 build needs Debian's apt-get (gcc-mingw-w64-x86-64, rustc-web): this is not a Debian-based machine"
+refresh_stale_lists
+# The linker, and the shared libraries cargo-web links against.
 apt_install gcc-mingw-w64-x86-64 libgit2-1.5 libcurl4 libssh2-1
+[[ "${1:-}" == "--with-wine" ]] && apt_install wine64
 
 candidate() { apt-cache policy "$1" 2>/dev/null | sed -n 's/^ *Candidate: //p'; }
 VERSION=$(candidate rustc-web)

@@ -74,15 +74,8 @@ cargo build --release --all-targets
 # win64: the cross toolchain (mingw-w64 + Debian's rustc-web, cached outside the clone) and wine
 # to run the DLL and pendulum-fmu.exe (tests/python/test_win64.py). As root, apt-get installs them
 # non-interactively; otherwise a missing package is an error naming it.
-banner "win64 toolchain (scripts/install-win64-toolchain.sh) and wine64"
-time ./scripts/install-win64-toolchain.sh
-if ! dpkg-query -W -f='${Status}' wine64 2>/dev/null | grep -q "install ok installed"; then
-    if [[ $(id -u) -ne 0 ]]; then
-        echo "error: the win64 tests need wine64: run \`sudo apt-get install wine64\`" >&2
-        false
-    fi
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends wine64
-fi
+banner "win64 toolchain and wine64 (scripts/install-win64-toolchain.sh --with-wine)"
+time ./scripts/install-win64-toolchain.sh --with-wine
 
 banner "cargo run --release -- export --platform linux64 --platform win64"
 time cargo run --release -- export --platform linux64 --platform win64
@@ -98,8 +91,9 @@ banner "cargo test --release"
 cargo test --release
 
 # ------------------------------------------------------------------ Python / fmpy
-banner "pendulum-fmu.exe for the tests under wine (scripts/build-fmu-library.sh win64-exe)"
+banner "pendulum-fmu.exe and the panic-probe DLL for the tests under wine (never shipped)"
 time ./scripts/build-fmu-library.sh win64-exe
+time ./scripts/build-fmu-library.sh win64-panic-probe
 
 banner "pytest tests/python (fmpy)"
 "$VENV/bin/python" -m pytest tests/python -q
