@@ -40,7 +40,7 @@ install_zigbuild() {
         py=$(python_with_pip) || fail "the linux64 build (glibc 2.17) needs Python 3 with pip, to install ziglang==$ZIG_VERSION and cargo-zigbuild==$ZIGBUILD_VERSION from PyPI"
         say "installing ziglang $ZIG_VERSION and cargo-zigbuild $ZIGBUILD_VERSION (PyPI) into $dir"
         rm -rf "$dir.partial"
-        "$py" -m pip install --disable-pip-version-check --no-input -q --target "$dir.partial" \
+        PIP_ROOT_USER_ACTION=ignore "$py" -m pip install --disable-pip-version-check --no-input -q --target "$dir.partial" \
             "ziglang==$ZIG_VERSION" "cargo-zigbuild==$ZIGBUILD_VERSION" >&2
         touch "$dir.partial/.complete"
         rm -rf "$dir"
