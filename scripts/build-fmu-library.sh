@@ -39,12 +39,12 @@ install_zigbuild() {
     if [[ ! -f "$dir/.complete" ]]; then
         py=$(python_with_pip) || fail "the linux64 build (glibc 2.17) needs Python 3 with pip, to install ziglang==$ZIG_VERSION and cargo-zigbuild==$ZIGBUILD_VERSION from PyPI"
         say "installing ziglang $ZIG_VERSION and cargo-zigbuild $ZIGBUILD_VERSION (PyPI) into $dir"
-        rm -rf "$dir.partial"
-        PIP_ROOT_USER_ACTION=ignore "$py" -m pip install --disable-pip-version-check --no-input -q --target "$dir.partial" \
+        rm -rf "$dir.partial.$$" "$dir" # "$dir" without .complete: an interrupted install
+        PIP_ROOT_USER_ACTION=ignore "$py" -m pip install --disable-pip-version-check --no-input -q --target "$dir.partial.$$" \
             "ziglang==$ZIG_VERSION" "cargo-zigbuild==$ZIGBUILD_VERSION" >&2
-        touch "$dir.partial/.complete"
-        rm -rf "$dir"
-        mv "$dir.partial" "$dir"
+        touch "$dir.partial.$$/.complete"
+        # Another process may have finished first: keep its copy.
+        mv -T "$dir.partial.$$" "$dir" 2>/dev/null || rm -rf "$dir.partial.$$"
     fi
     printf '%s\n' "$dir"
 }

@@ -65,14 +65,14 @@ LLVM_PKG=$(apt-cache depends "$STD_PKG" | sed -n 's/^ *Depends: \(libllvm[0-9]*\
 [[ -n "$LLVM_PKG" ]] || fail "cannot find the LLVM package of $STD_PKG"
 
 say "unpacking rustc-web $VERSION ($STD_PKG, $LLVM_PKG, rust-web-src) into $DIR"
-rm -rf "$DIR.partial"
-mkdir -p "$DIR.partial/debs"
-(cd "$DIR.partial/debs" && apt-get download -q rustc-web cargo-web libstd-rust-web-dev "$STD_PKG" "$LLVM_PKG" rust-web-src >&2)
-for deb in "$DIR.partial"/debs/*.deb; do
-    dpkg-deb -x "$deb" "$DIR.partial/root"
+rm -rf "$DIR.partial.$$" "$DIR" # "$DIR" without .complete: an interrupted install
+mkdir -p "$DIR.partial.$$/debs"
+(cd "$DIR.partial.$$/debs" && apt-get download -q rustc-web cargo-web libstd-rust-web-dev "$STD_PKG" "$LLVM_PKG" rust-web-src >&2)
+for deb in "$DIR.partial.$$"/debs/*.deb; do
+    dpkg-deb -x "$deb" "$DIR.partial.$$/root"
 done
-rm -rf "$DIR.partial/debs"
-touch "$DIR.partial/.complete"
-rm -rf "$DIR"
-mv "$DIR.partial" "$DIR"
+rm -rf "$DIR.partial.$$/debs"
+touch "$DIR.partial.$$/.complete"
+# Another process may have finished first: keep its copy.
+mv -T "$DIR.partial.$$" "$DIR" 2>/dev/null || rm -rf "$DIR.partial.$$" "$DIR" # "$DIR" without .complete: an interrupted install
 printf '%s\n' "$DIR"
