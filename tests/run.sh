@@ -2,7 +2,9 @@
 # The project's single test command: builds the crate, exports the three FMUs, runs the Rust tests
 # and then the Python/fmpy suite (tests/python) in a project-local virtual environment (.venv).
 # Works on a fresh machine: it needs cargo and Python >= 3.11 (python3.11 or python3); PyPI is reached
-# through pip for the pinned packages of tests/python/requirements.txt.
+# through pip for the pinned packages of tests/python/requirements.txt. The FMUs carry linux64
+# (cargo-zigbuild from PyPI, cached in ~/.cache/pendulum-fmu) and win64 binaries: as root it
+# apt-gets the win64 cross toolchain (scripts/install-win64-toolchain.sh) and wine64.
 set -euo pipefail
 
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -68,8 +70,15 @@ RUSTDOCFLAGS="-D warnings" cargo doc --release --no-deps --lib
 banner "cargo build --release --all-targets"
 cargo build --release --all-targets
 
-banner "cargo run --release -- export"
-cargo run --release -- export
+# ------------------------------------------------------------------ Platforms
+# win64: the cross toolchain (mingw-w64 + Debian's rustc-web, cached outside the clone) and wine
+# to run the DLL and pendulum-fmu.exe (tests/python/test_win64.py). As root, apt-get installs them
+# non-interactively; otherwise a missing package is an error naming it.
+banner "win64 toolchain and wine64 (scripts/install-win64-toolchain.sh --with-wine)"
+time ./scripts/install-win64-toolchain.sh --with-wine
+
+banner "cargo run --release -- export --platform linux64 --platform win64"
+time cargo run --release -- export --platform linux64 --platform win64
 for description in modelDescription/*.xml; do
     model=$(basename "$description" .xml)
     if [[ ! -f "target/fmu/$model.fmu" ]]; then
@@ -83,6 +92,10 @@ banner "cargo test --release"
 cargo test --release
 
 # ------------------------------------------------------------------ Python / fmpy
+banner "pendulum-fmu.exe and the panic-probe DLL for the tests under wine (never shipped)"
+time ./scripts/build-fmu-library.sh win64-exe
+time ./scripts/build-fmu-library.sh win64-panic-probe
+
 banner "pytest tests/python (fmpy)"
 "$VENV/bin/python" -m pytest tests/python -q
 

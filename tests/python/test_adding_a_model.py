@@ -50,10 +50,12 @@ def scratch(tmp_path_factory):
     for path, text in readme_files().items():
         assert not (root / path).exists(), f"{path} is new, not an edit"
         (root / path).write_text(text)
-    release = REPO_ROOT / "target" / "release"
-    if release.is_dir():
-        shutil.copytree(release, root / "target" / "release", symlinks=True,
-                        ignore=shutil.ignore_patterns("fmu", "tmp"))
+    # The host build (the CLI) and the portable linux64 build (the FMU library, by cargo-zigbuild).
+    for build in ["release", "x86_64-unknown-linux-gnu"]:
+        compiled = REPO_ROOT / "target" / build
+        if compiled.is_dir():
+            shutil.copytree(compiled, root / "target" / build, symlinks=True,
+                            ignore=shutil.ignore_patterns("fmu", "tmp"))
     fmt = subprocess.run(["rustfmt", "--check", "--edition", "2021", "src/models/decay.rs"],
                          cwd=root, capture_output=True, text=True)
     assert fmt.returncode == 0, "the README's Rust is not rustfmt-clean:\n" + fmt.stdout
