@@ -53,14 +53,15 @@ fn example_1_conserves_energy_and_swings_through_the_bottom() {
             }
         }
     }
-    // MODEL.md: drift about 1e-5 at h = 1e-3 over 10 s.
-    assert!(drift < 1e-4, "energy drift {drift:e}");
+    // MODEL.md: drift about 1e-5 at h = 1e-3 over 10 s (measured 9.0e-6).
+    assert!(drift < 3e-5, "energy drift {drift:e}");
     assert!(
         drift > 0.0,
         "RK2 does not conserve E exactly; a zero drift means E is not computed from the state"
     );
-    // Horizontal momentum (0 at the start) is conserved with F = b = 0, up to RK2's error.
-    assert!(momentum < 1e-4, "horizontal momentum {momentum:e}");
+    // Horizontal momentum (0 at the start) is conserved with F = b = 0, up to RK2's error
+    // (measured 3.6e-6).
+    assert!(momentum < 1.1e-5, "horizontal momentum {momentum:e}");
     // It falls, swings through the bottom (theta = pi) and up the other side.
     assert!(
         min_cos < -0.99,
@@ -110,7 +111,8 @@ fn example_4_balances_with_modelmd_gain() {
         assert_rel(k[i], K_EXAMPLE_4[i], 1e-5, &format!("example 4 K[{i}]"));
     }
     // The control evaluated at every RK2 stage (the paper's continuous feedback), against the
-    // reference RK2 with MODEL.md's (rounded) gain, after 2 s.
+    // reference RK2 with MODEL.md's (rounded to 7 digits) gain, after 2 s: the rounding alone
+    // makes 4.7e-7 (measured, w[1]).
     let t = fmu.run(0.0, 0.01, 200);
     let law = |w: &[f64; 4]| lqr_force(&K_EXAMPLE_4, w);
     let reference = PAPER.simulate([-2.0, 2.0, 1.0, 0.0], 0.001, 2000, &law);
@@ -119,7 +121,7 @@ fn example_4_balances_with_modelmd_gain() {
         assert_close(
             w[j],
             reference[j],
-            1e-4,
+            1.5e-6,
             &format!("example 4 at t = 2 vs reference, w[{j}]"),
         );
     }
@@ -168,10 +170,11 @@ fn example_3_gain_and_drifting_cart() {
     let reference = PAPER.simulate([0.0, 0.0, 0.5, 0.0], 0.001, 10_000, &|w| {
         lqr_force(&K_EXAMPLE_3, w)
     });
+    // MODEL.md's gain is rounded to 7 digits: 4.6e-7 (measured) from the rounding alone.
     assert_close(
         w[0],
         reference[0],
-        1e-3,
+        1.5e-6,
         "where the cart stops vs reference",
     );
     assert!(
@@ -671,17 +674,18 @@ fn finite_horizon_closed_loop() {
             &format!("closed loop K(0)[{i}]"),
         );
     }
-    // Up to 3 s the finite-horizon gain is the infinite one: example 4's reference motion.
+    // Up to 3 s the finite-horizon gain is nearly the infinite one (example 4's motion, 5.4e-8
+    // from it with MODEL.md's rounded gain), exactly the reference Riccati sweep's schedule: the
+    // same scheme, measured 1.1e-15 (rounding); 1e-12 leaves room for another libm.
     let t = fmu.run(0.0, 0.01, 300);
-    let reference = PAPER.simulate([-2.0, 2.0, 1.0, 0.0], 0.001, 3000, &|w| {
-        lqr_force(&K_EXAMPLE_4, w)
-    });
+    let table = reference_gain_table(&PAPER, [1.0; 4], 1.0, 0.0, 10.0, 0.001);
+    let reference = scheduled_closed_loop(&table, 0.001, [-2.0, 2.0, 1.0, 0.0], 3000, true);
     let w = fmu.state();
     for j in 0..4 {
         assert_close(
             w[j],
             reference[j],
-            1e-4,
+            1e-12,
             &format!("finite horizon, t = 3, w[{j}]"),
         );
     }
@@ -704,6 +708,28 @@ fn finite_horizon_closed_loop() {
     );
     assert_eq!(warnings[0].category, "logStatusWarning");
     assert!(norm(&fmu.gain()) < 1e-9, "terminal gain 0 held");
+}
+
+/// The reference closed loop under a gain schedule (`table` on a grid of `h`): `n` RK2 steps of
+/// `h`, the gain interpolated linearly and evaluated at both stages, at the midpoint stage's own
+/// time (`mid_time`) or, wrongly, at the step's.
+fn scheduled_closed_loop(
+    table: &[[f64; 4]],
+    h: f64,
+    w0: [f64; 4],
+    n: usize,
+    mid_time: bool,
+) -> [f64; 4] {
+    let rhs = |t: f64, w: &[f64; 4]| PAPER.rhs(w, lqr_force(&interpolate_gain(table, h, t), w));
+    let mut w = w0;
+    for i in 0..n {
+        let t = i as f64 * h;
+        let k1 = rhs(t, &w);
+        let mid: [f64; 4] = std::array::from_fn(|j| w[j] + 0.5 * h * k1[j]);
+        let k2 = rhs(if mid_time { t + 0.5 * h } else { t }, &mid);
+        w = std::array::from_fn(|j| w[j] + h * k2[j]);
+    }
+    w
 }
 
 /// The closed loop with a short finite horizon, where K(t) changes a lot, against a reference:
@@ -740,21 +766,8 @@ fn finite_horizon_closed_loop_matches_reference_riccati_and_rk2() {
             &format!("K(0)[{j}] of a 2 s horizon"),
         );
     }
-    // Reference closed loop, stage-wise with the stage's time.
-    let rhs = |t: f64, w: &[f64; 4]| PAPER.rhs(w, lqr_force(&interpolate_gain(&table, h, t), w));
-    let simulate = |mid_time: bool| {
-        let mut w = [-2.0, 2.0, 1.0, 0.0];
-        for i in 0..1500 {
-            let t = i as f64 * h;
-            let k1 = rhs(t, &w);
-            let mid: [f64; 4] = std::array::from_fn(|j| w[j] + 0.5 * h * k1[j]);
-            let k2 = rhs(if mid_time { t + 0.5 * h } else { t }, &mid);
-            w = std::array::from_fn(|j| w[j] + h * k2[j]);
-        }
-        w
-    };
-    let reference = simulate(true);
-    let wrong_stage_time = simulate(false);
+    let reference = scheduled_closed_loop(&table, h, [-2.0, 2.0, 1.0, 0.0], 1500, true);
+    let wrong_stage_time = scheduled_closed_loop(&table, h, [-2.0, 2.0, 1.0, 0.0], 1500, false);
     fmu.run(0.0, 0.01, 150);
     let w = fmu.state();
     let k = fmu.gain();
