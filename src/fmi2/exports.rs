@@ -900,3 +900,26 @@ pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
         i.get_nominals(nominals)
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A panic inside one of our functions leaves its message for the importer's logger (the
+    /// hook records it), and nothing else in LAST_PANIC once taken.
+    #[test]
+    fn a_caught_panic_leaves_its_message() {
+        install_panic_hook();
+        LAST_PANIC.with(|p| p.borrow_mut().clear());
+        let result: Option<()> = guarded(|| panic!("the answer is not 42"));
+        assert!(result.is_none());
+        let message = LAST_PANIC.with(|p| std::mem::take(&mut *p.borrow_mut()));
+        assert!(
+            message.contains("the answer is not 42"),
+            "recorded message: {message:?}"
+        );
+        assert_eq!(guarded(|| 7), Some(7));
+        assert!(LAST_PANIC.with(|p| p.borrow().is_empty()));
+        assert!(!INSIDE_FMU.with(Cell::get), "the guard resets the flag");
+    }
+}

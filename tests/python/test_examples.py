@@ -90,8 +90,8 @@ def test_example1_trajectory_matches_scipy(example1):
     r = example1
     ref = closed_loop_reference([0.0, 0.0, 0.1, 0.0], P, K=None)
     err = np.abs(states(r) - ref.sol(r["time"]).T).max(axis=0)
-    # RK2 at h = 1e-3 over 10 s open loop: errors of a few 1e-3 (theta_dot) at most.
-    assert np.all(err < [0.01, 0.02, 0.02, 0.05]), err
+    # RK2 at h = 1e-3 over 10 s open loop, measured [9.8e-5, 8.0e-4, 1.2e-3, 3.3e-3]: 3x that.
+    assert np.all(err < [3e-4, 2.4e-3, 3.5e-3, 1e-2]), err
 
 
 def test_example1_energy_output_is_mechanical_energy(example1):
@@ -111,7 +111,8 @@ def test_example1_energy_drift_bounded_at_h_1e_3(example1):
 def test_example1_momentum_conserved(example1):
     r = example1
     mom = horizontal_momentum(r["x_dot"], r["theta"], r["theta_dot"], P)
-    assert np.max(np.abs(mom)) < 1e-4, np.max(np.abs(mom))
+    # RK2's error, measured 3.6e-6.
+    assert np.max(np.abs(mom)) < 1.1e-5, np.max(np.abs(mom))
 
 
 def test_example1_energy_drift_at_h_1e_2(plant_fmu):
@@ -138,11 +139,11 @@ def test_example2_decays_to_hanging(plant_fmu):
     assert np.max(np.diff(r["E"])) < 1e-9
     assert r["E"][0] - r["E"][-1] > 1.1
     assert np.max(np.abs(r["E"] - energy(r["x_dot"], r["theta"], r["theta_dot"], p))) < 1e-10
-    # Pivot friction is internal: horizontal momentum is still conserved.
-    assert np.max(np.abs(horizontal_momentum(r["x_dot"], r["theta"], r["theta_dot"], p))) < 1e-4
+    # Pivot friction is internal: horizontal momentum is still conserved (RK2: measured 5.0e-7).
+    assert np.max(np.abs(horizontal_momentum(r["x_dot"], r["theta"], r["theta_dot"], p))) < 1.5e-6
     ref = closed_loop_reference([0.0, 0.0, 0.1, 0.0], p, K=None)
     err = np.abs(states(r) - ref.sol(r["time"]).T).max()
-    assert err < 1e-3, err
+    assert err < 5e-5, err  # RK2 at h = 1e-3, measured 1.7e-5
 
 
 # ---------------------------------------------------------------- example 3 (q_x = 0)
@@ -162,7 +163,8 @@ def test_example3_balanced_cart_drifts_to_a_stop(closed_loop_fmu):
     K = lqr_gain(P, q_diag=(0, 1, 1, 1))
     ref = closed_loop_reference([0.0, 0.0, 0.5, 0.0], P, K=K)
     err = np.abs(states(r) - ref.sol(t).T).max(axis=0)
-    assert np.all(err < 1e-4), err
+    # RK2 at h = 1e-3, measured [1.4e-6, 5.6e-6, 1.5e-6, 1.2e-5]: 3x that.
+    assert np.all(err < [4.5e-6, 1.7e-5, 4.5e-6, 3.7e-5]), err
 
 
 # ---------------------------------------------------------------- example 4 (Q = I)
@@ -203,7 +205,8 @@ def test_closed_loop_tracks_x_ref(closed_loop_fmu):
     check_time_grid(r)
     ref = closed_loop_reference([-2.0, 2.0, 1.0, 0.0], P, K=lqr_gain(P), x_ref=1.0)
     err = np.abs(states(r) - ref.sol(r["time"]).T).max(axis=0)
-    assert np.all(err < 1e-4), err
+    # RK2 at h = 1e-3, measured [1.4e-5, 2.8e-5, 4.9e-6, 2.1e-5]: 3x that.
+    assert np.all(err < [4.2e-5, 8.4e-5, 1.5e-5, 6.3e-5]), err
     assert r["x"][-1] == pytest.approx(1.0, abs=1e-3)
 
 
@@ -212,7 +215,8 @@ def test_closed_loop_feels_the_disturbance(closed_loop_fmu):
     check_time_grid(r)
     ref = closed_loop_reference([-2.0, 2.0, 1.0, 0.0], P, K=lqr_gain(P), F_dist=0.5)
     err = np.abs(states(r) - ref.sol(r["time"]).T).max(axis=0)
-    assert np.all(err < 1e-4), err
+    # RK2 at h = 1e-3, measured [1.5e-5, 3.9e-5, 5.2e-6, 2.3e-5]: 3x that.
+    assert np.all(err < [4.5e-5, 1.2e-4, 1.6e-5, 7e-5]), err
     # F is the control force alone (without the disturbance): it balances the disturbance at rest.
     assert r["F"][-1] == pytest.approx(-0.5, abs=1e-2)
 
