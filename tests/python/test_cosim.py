@@ -57,8 +57,9 @@ def test_gauss_seidel_converges_to_the_closed_loop_fmu(plant_fmu, controller_fmu
         w = gauss_seidel(plant_fmu, controller_fmu, H)
         assert w.shape == closed_loop_on_grid.shape
         errors[H] = np.max(np.abs(w - closed_loop_on_grid))
-    # Zero-order hold of the control over H: a first-order error in H.
+    # Zero-order hold of the control over H: a first-order error in H, 10 per decade. Measured
+    # 12.1 (H = 0.1 is not yet asymptotic) and 10.03 (|10 - ratio| = 0.026: 0.1 is about 3x).
     r1 = errors[0.1] / errors[0.01]
     r2 = errors[0.01] / errors[0.001]
-    assert 4.0 < r1 < 25.0 and 5.0 < r2 < 20.0, errors
+    assert 10.0 < r1 < 14.0 and abs(r2 - 10.0) < 0.1, errors
     assert errors[0.001] < 0.05, errors

@@ -19,6 +19,8 @@ import pytest
 
 from conftest import FMU_DIR
 from fmu_helpers import REPO_ROOT, Instance, simulate
+from pendulum_ref import plant_params, rhs
+from scipy.integrate import solve_ivp
 
 HELPER = REPO_ROOT / "tests" / "python" / "libcosim_run.py"
 EXAMPLE4 = {"x": -2.0, "x_dot": 2.0, "theta": 1.0, "theta_dot": 0.0}
@@ -95,17 +97,34 @@ def test_libcosim_is_a_jacobi_loop(fmus_run, jacobi_loop):
     assert_is_the_jacobi_loop(fmus_run, jacobi_loop)
 
 
+def jacobi_loop_reference(n):
+    """The Jacobi loop's continuous-time meaning, by scipy (DOP853) on MODEL.md's equations: over
+    [t_i, t_i + H] the plant feels F = -K4 w(t_(i-1)) (w(t_0) for the first step), held.
+    [x, theta] after each step."""
+    p = plant_params()
+    w, previous, out = np.array(list(EXAMPLE4.values())), None, []
+    for _ in range(n):
+        force = -float(K4 @ (w if previous is None else previous))
+        step = solve_ivp(lambda _t, y: rhs(y, force, p), (0.0, H), w, method="DOP853", rtol=1e-12, atol=1e-12)
+        previous, w = w, step.y[:, -1]
+        out.append((w[0], w[2]))
+    return np.array(out)
+
+
 def test_libcosim_follows_the_closed_loop_fmu(fmus_run, closed_loop_fmu):
-    """Against the closed loop (control at every RK2 stage): the one-step delay of the Jacobi
-    exchange costs O(H), a few hundredths of a radian at H = 0.01 s."""
+    """libcosim's run is the Jacobi loop of the equations (scipy, the force held one step late),
+    up to RK2's error; against the closed loop (control at every RK2 stage) the one-step delay
+    costs O(H), a few hundredths of a radian at H = 0.01 s."""
+    reference = jacobi_loop_reference(len(fmus_run["time"]))
+    err_x = np.max(np.abs(fmus_run["x"] - reference[:, 0]))
+    err_theta = np.max(np.abs(fmus_run["theta"] - reference[:, 1]))
+    # RK2 at h = 1e-3 against DOP853, measured 5.4e-5 (x) and 1.7e-5 (theta): 3x that.
+    assert err_x < 1.6e-4 and err_theta < 5e-5, (err_x, err_theta)
     ref = simulate(closed_loop_fmu, start_values=EXAMPLE4, output=["x", "theta"], stop_time=10.0,
                    output_interval=H)
     assert np.allclose(ref["time"][1:], fmus_run["time"])
-    err_theta = np.max(np.abs(fmus_run["theta"] - ref["theta"][1:]))
-    err_x = np.max(np.abs(fmus_run["x"] - ref["x"][1:]))
-    assert err_theta < 0.15 and err_x < 0.4, (err_x, err_theta)
-    # ... and it is a real difference (a delay, not the same algorithm).
-    assert err_theta > 1e-3
+    # ... and the delay is a real difference (not the closed loop's algorithm): measured 0.088.
+    assert np.max(np.abs(fmus_run["theta"] - ref["theta"][1:])) > 0.03
 
 
 def test_libcosim_runs_the_exported_ssp_from_example_4(fmus_run, jacobi_loop):
