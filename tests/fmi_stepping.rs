@@ -407,10 +407,10 @@ fn boundary_values_are_valid() {
 }
 
 /// MODEL.md's hazard: a backward RK2 Riccati sweep with a step far too coarse for the closed-loop
-/// rates must be sub-stepped (and then give the right gain) or refused with a message naming
-/// h_riccati, never hand out a wrong gain silently.
+/// rates. The README promises that each such step is split: initialization succeeds, without an
+/// error logged, and gives the right gain.
 #[test]
-fn coarse_riccati_step_is_substepped_or_refused() {
+fn coarse_riccati_step_is_split() {
     for model in [Model::LqrController, Model::InvertedPendulumLqr] {
         let fmu = Fmu::new(model);
         assert_eq!(
@@ -427,30 +427,22 @@ fn coarse_riccati_step_is_substepped_or_refused() {
             .map(|n| model.vr(n))
             .collect();
         let (status, k) = fmu.get_reals(&vrs);
-        let status = if status == fmi2OK {
-            fmu.exit_init()
-        } else {
-            status
-        };
-        if status == fmi2OK {
-            // 10 s is long enough for K(0) to be the infinite-horizon gain (MODEL.md).
-            for i in 0..4 {
-                assert_rel(
-                    k[i],
-                    K_EXAMPLE_4[i],
-                    1e-5,
-                    &format!("{model:?}: K[{i}] with h_riccati = 0.5"),
-                );
-            }
-        } else {
-            assert_eq!(status, fmi2Error);
-            assert!(
-                fmu.records_with(fmi2Error)
-                    .iter()
-                    .any(|r| names_word(&r.message, "h_riccati")),
-                "{model:?}: a refusal must name h_riccati: {:?}",
-                fmu.records()
+        assert_eq!(status, fmi2OK, "{model:?}: {:?}", fmu.records());
+        assert_eq!(fmu.exit_init(), fmi2OK, "{model:?}: {:?}", fmu.records());
+        assert!(
+            fmu.records_with(fmi2Error).is_empty(),
+            "{model:?}: {:?}",
+            fmu.records()
+        );
+        // 10 s is long enough for K(0) to be the infinite-horizon gain (MODEL.md).
+        for i in 0..4 {
+            assert_rel(
+                k[i],
+                K_EXAMPLE_4[i],
+                1e-5,
+                &format!("{model:?}: K[{i}] with h_riccati = 0.5"),
             );
         }
+        assert_eq!(fmu.gain(), [k[0], k[1], k[2], k[3]]);
     }
 }

@@ -3,7 +3,6 @@ A and B built with MODEL.md's formulas (pendulum_ref.py)."""
 
 import numpy as np
 import pytest
-from fmpy.fmi1 import FMICallException
 
 from fmu_helpers import Instance, simulate
 from pendulum_ref import (
@@ -186,18 +185,15 @@ def test_beyond_the_horizon_the_terminal_gain_is_held(closed_loop_fmu):
     assert np.max(np.abs(K[after])) < 1e-9
 
 
-def test_coarse_riccati_step_is_substepped_or_refused(closed_loop_fmu):
+def test_coarse_riccati_step_is_split(closed_loop_fmu):
     """MODEL.md's hazard: h_riccati = 0.05 with r = 1e-3 (fastest closed-loop rate ~155/s). A naive
-    backward RK2 sweep overflows; the FMU must sub-step (and give the right gain) or refuse clearly."""
+    backward RK2 sweep overflows; the README promises that each coarse step is split, so the FMU
+    initializes and gives the right gain."""
     values = {"horizon": 5.0, "r": 1e-3, "h_riccati": 0.05}
     K_inf = lqr_gain(P, r=1e-3)
     with Instance(closed_loop_fmu, logging_on=True) as inst:
-        try:
-            inst.initialize(0.0, 5.0, **values)
-        except FMICallException:
-            errors = inst.log.messages(3)
-            assert any("h_riccati" in m for m in errors), "refused without naming h_riccati:\n" + inst.log.dump()
-            return
+        inst.initialize(0.0, 5.0, **values)
+        assert not inst.log.messages(3), inst.log.dump()
         K0 = np.array(inst.get(*GAINS))
         assert np.all(np.isfinite(K0))
         assert np.linalg.norm(K0 - K_inf) / np.linalg.norm(K_inf) < 1e-4, (K0, K_inf)
