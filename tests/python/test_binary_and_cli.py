@@ -118,6 +118,47 @@ def test_readme_variable_table_lists_every_variable_with_its_causality_and_defau
     for v in variables:
         causality, default, position = listed[v.name]
         assert causality == v.causality, (model, v.name, causality)
-        defaults = [d.strip() for d in default.split(",")]
-        if v.causality == "parameter" and v.name.endswith("_start") and len(defaults) == 4:
-            assert float(defaults[position]) == float(v.start), (model, v.name, default)
+    # Every default, both ways: a start value in the model description is the README's number, and
+    # a variable without one (calculated outputs, time) has none in the README.
+    for v in variables:
+        documented = readme_default(readme, model, v.name, order)
+        if v.start is None:
+            assert documented is None, f"{model}.{v.name}: the README gives {documented}, the FMU no start"
+        else:
+            assert documented is not None, f"{model}.{v.name}: start {v.start}, the README says calculated"
+            assert documented == float(v.start), (model, v.name, documented, v.start)
+
+
+# The README's defaults that are not numbers: no start value in the model description.
+NO_START = ("calculated", "the simulation time")
+
+
+def readme_default(readme, model, name, order):
+    """The README's default for `model`.`name`: a float, None (no start value), an "as above" or
+    "as `Other`" row resolved in the table it refers to. `order` is the model's variable order."""
+    for names_cell, _causality, default in readme_variable_table(readme, model):
+        names = re.findall(r"`([^`]+)`", names_cell)
+        if "…" in names_cell:
+            names = order[order.index(names[0]):order.index(names[1]) + 1] + names[2:]
+        if name not in names:
+            continue
+        if default.startswith("as "):
+            other = re.findall(r"`([^`]+)`", default)
+            other = other[0] if other else previous_table(readme, model)
+            from fmpy import read_model_description
+            other_order = [v.name for v in read_model_description(str(FMU_DIR / f"{other}.fmu")).modelVariables]
+            return readme_default(readme, other, name, other_order)
+        if default in NO_START:
+            return None
+        values = [float(d) for d in default.split(",")]
+        assert len(values) in (1, len(names)), (model, names_cell, default)
+        return values[0] if len(values) == 1 else values[names.index(name)]
+    raise AssertionError(f"README's {model} table does not list {name}")
+
+
+def previous_table(readme, model):
+    """The model whose table comes just before `model`'s in the README ("as above")."""
+    here = readme.index(f"**`{model}`**")
+    before = [(readme.index(f"**`{m}`**"), m) for m in MODELS if readme.index(f"**`{m}`**") < here]
+    assert before, f"{model}: 'as above' with no table above"
+    return max(before)[1]
