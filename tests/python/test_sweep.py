@@ -130,3 +130,34 @@ def test_sampled_control_shrinks_the_region_as_the_communication_step_grows(tmp_
                           "--set", "x=0", "--set", "x_dot=0", name="continuous.csv")
     boundary = max(theta for (theta,), o in continuous if o == "balanced")
     assert abs(largest_balanced(steps[0]) - boundary) <= 3.0 / 12 + 1e-12, (largest_balanced(steps[0]), boundary)
+
+
+@pytest.mark.parametrize("preset", ["q_theta", "cart_friction"])
+def test_balance_away_from_the_equilibrium_matches_scipy(tmp_path, preset):
+    """Every point of a 5 x 5 grid, theta0 up to 3 rad: balanced exactly where scipy's continuous
+    closed loop (DOP853 on MODEL.md's equations, python-control's gain for the point's weights and
+    frictions) ends within the sweep's tolerances (|theta|, |x| < 0.05 at t = 10). The grids have
+    no point near that boundary: the closest balanced end is at |x| = 0.029 (cart_friction). The
+    reference stops a run once |x|, |x_dot|, |theta| or |theta_dot| passes 1e3 (not balanced)."""
+    import numpy as np
+    from scipy.integrate import solve_ivp
+
+    from pendulum_ref import lqr_gain, plant_params, rhs
+
+    axes, runs = sweep(tmp_path, "--preset", preset, "--grid", "5", name=f"{preset}.csv")
+    assert axes[0] == "theta"
+    for (theta, value), outcome in runs:
+        setting = {axes[1]: value}
+        p = plant_params(**{k: v for k, v in setting.items() if k in ("c", "b")})
+        K = lqr_gain(p, q_diag=(1.0, 1.0, setting.get("q_theta", 1.0), 1.0))
+
+        def runaway(_t, w):
+            return 1e3 - np.max(np.abs(w))
+        runaway.terminal = True
+        end = solve_ivp(lambda _t, w: rhs(w, -float(K @ w), p), (0.0, 10.0), [0.0, 0.0, theta, 0.0],
+                        method="DOP853", rtol=1e-9, atol=1e-9, events=runaway)
+        w = end.y[:, -1]
+        balanced = end.t[-1] == 10.0 and abs(w[0]) < 0.05 and abs(w[2]) < 0.05
+        assert (outcome == "balanced") == balanced, (preset, theta, value, outcome, end.t[-1], w)
+    balanced_away = [theta for (theta, _), o in runs if o == "balanced" and theta > 0.0]
+    assert balanced_away and any(o != "balanced" for _, o in runs), runs
