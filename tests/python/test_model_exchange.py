@@ -8,7 +8,8 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
-from pendulum_ref import closed_loop_reference, lqr_gain, plant_params
+from pendulum_ref import GAINS, FiniteHorizonGain, closed_loop_reference, lqr_gain, plant_params, rhs
+from scipy.integrate import solve_ivp
 
 STATES = ["x", "x_dot", "theta", "theta_dot"]
 
@@ -81,8 +82,26 @@ def test_the_co_simulation_rk2_converges_to_the_model_exchange_solution_at_order
 def test_the_finite_horizon_gain_works_in_model_exchange(closed_loop_fmu):
     """K(t) is a function of time, evaluated wherever CVode asks: with horizon 10 and K(T) = 0 the
     control fades out toward T, unlike the constant gain."""
-    finite = me(closed_loop_fmu, start_values={"horizon": 10.0}, stop_time=10.0, extra=["K_theta", "F"])
-    K_inf = lqr_gain(plant_params())
+    finite = me(closed_loop_fmu, start_values={"horizon": 10.0}, stop_time=10.0, extra=list(GAINS) + ["F"])
+    p = plant_params()
+    K_inf = lqr_gain(p)
     assert finite["K_theta"][0] == pytest.approx(K_inf[2], rel=1e-6)
     assert abs(finite["K_theta"][-1]) < 1e-6
-    assert np.all(np.isfinite(finite["F"]))
+    # Against scipy: K(t) from the Riccati differential equation integrated backward (DOP853) at
+    # every output time, the closed loop under that K(t), and F = -K(t) w(t) along it.
+    gain = FiniteHorizonGain(p, horizon=10.0)
+    t = finite["time"]
+    K = np.column_stack([finite[n] for n in GAINS])
+    K_ref = np.array([gain(ti) for ti in t])
+    # The FMU's table (backward RK2, h_riccati = 1e-3, interpolated linearly), measured
+    # [8.6e-7, 4.9e-6, 9.5e-5, 1.5e-5] off: 3x that.
+    assert np.all(np.abs(K - K_ref).max(axis=0) < [2.6e-6, 1.5e-5, 2.9e-4, 4.4e-5]), np.abs(K - K_ref).max(axis=0)
+    reference = solve_ivp(lambda ti, w: rhs(w, -float(gain(ti) @ w), p), (0.0, 10.0), [-2.0, 2.0, 1.0, 0.0],
+                          method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
+    w_ref = reference.sol(t).T
+    error = np.abs(np.column_stack([finite[n] for n in STATES]) - w_ref).max(axis=0)
+    # CVode at rtol 1e-12 against DOP853, measured [1.4e-10, 3.5e-10, 8.6e-11, 7.4e-10]: 3x that.
+    assert np.all(error < [4e-10, 1.1e-9, 2.6e-10, 2.2e-9]), error
+    F_ref = -np.sum(K_ref * w_ref, axis=1)
+    # Measured 1.8e-9 (|F| up to 22.6 N): 3x that.
+    assert np.max(np.abs(finite["F"] - F_ref)) < 5.5e-9, np.max(np.abs(finite["F"] - F_ref))
