@@ -19,8 +19,11 @@ from fmpy.cross_check.validate_vendor_repo import validate_test_fmu
 from fmpy.util import read_ref_opt_file
 from fmpy.util import validate_result as util_validate_result
 
+from scipy.integrate import solve_ivp
+
 from conftest import FMU_DIR
 from fmu_helpers import MODELS
+from pendulum_ref import GAINS, STATE, lqr_gain, plant_params, rhs
 
 # A floating-point literal of C (without suffix), or an integer (Booleans/Integers).
 C_NUMBER = re.compile(r"^[+-]?(\d+\.?\d*([eE][+-]?\d+)?|\.\d+([eE][+-]?\d+)?)$")
@@ -189,3 +192,72 @@ def test_the_band_rejects_a_wrong_result(model):
     wrong[name] = wrong[name] + 0.3 * np.ptp(reference[name])
     assert xc_validate_result(wrong, reference, opts["StartTime"], opts["StopTime"]) is not None
     assert util_validate_result(wrong, reference, stop_time=opts["StopTime"]) > 0.1
+
+
+# ---------------------------------------------------------------- the reference against scipy
+
+def held_inputs(model, times):
+    """The _in.csv signals as a Co-Simulation master applies them (cross-check rules: linear
+    interpolation between the rows), sampled at each communication point and held over the step."""
+    inputs = xc_read_csv(str(files(model)["_in.csv"]))
+    return {n: np.interp(times, inputs["time"], inputs[n]) for n in inputs.dtype.names[1:]}
+
+
+def stepwise(w0, times, force_of):
+    """scipy (DOP853) over each communication step with the held inputs of its start:
+    `force_of(i, w)` is the force on the cart during step i. The state at every time."""
+    p = plant_params()
+    w, out = np.asarray(w0, dtype=float), [np.asarray(w0, dtype=float)]
+    for i in range(len(times) - 1):
+        step = solve_ivp(lambda _t, y: rhs(y, force_of(i, y), p), (0.0, times[i + 1] - times[i]), w,
+                         method="DOP853", rtol=1e-12, atol=1e-12)
+        w = step.y[:, -1]
+        out.append(w)
+    return np.array(out)
+
+
+def plant_reference(t, u, K):
+    w = stepwise([0.0, 0.0, 0.1, 0.0], t, lambda i, _w: u["F"][i])
+    return dict(zip(STATE, w.T))
+
+
+def closed_loop_cross_check_reference(t, u, K):
+    w_ref = np.column_stack([u["x_ref"], 0 * t, 0 * t, 0 * t])
+    w = stepwise([-2.0, 2.0, 1.0, 0.0], t, lambda i, y: -float(K @ (y - w_ref[i])) + u["F_disturbance"][i])
+    # F after step i: the law at the new state with the reference held over the step.
+    F = -np.sum((w - np.vstack([w_ref[:1], w_ref[:-1]])) * K, axis=1)
+    return {**dict(zip(STATE, w.T)), "F": F}
+
+
+def controller_reference(t, u, K):
+    error = np.column_stack([u[n] for n in STATE]) - np.column_stack([u["x_ref"], 0 * t, 0 * t, 0 * t])
+    F = -(error @ K)
+    # After fmi2DoStep(t_i, H) the output is the law for the inputs held over the step (those of t_i).
+    return {"F": np.concatenate([F[:1], F[:-1]]), **{g: np.full_like(t, K[j]) for j, g in enumerate(GAINS)}}
+
+
+# Per model: the reference and the tolerance per output, 3x the measured difference (RK2 at
+# h = 1e-3 against DOP853 for the plant and the closed loop; rounding for the controller).
+SCIPY_REFERENCE = {
+    # measured [3.6e-5, 2.2e-4, 3.1e-4, 8.8e-4]
+    "InvertedPendulum": (plant_reference, {"x": 1.1e-4, "x_dot": 6.6e-4, "theta": 9.3e-4, "theta_dot": 2.7e-3}),
+    # measured 7.1e-15 (F), 2.8e-14 (K)
+    "LqrController": (controller_reference, {"F": 1e-12, **{g: 1e-12 for g in GAINS}}),
+    # measured [1.5e-5, 3.2e-5, 5.1e-6, 2.2e-5], F 5.6e-5
+    "InvertedPendulumLqr": (closed_loop_cross_check_reference,
+                            {"x": 4.4e-5, "x_dot": 9.5e-5, "theta": 1.5e-5, "theta_dot": 6.7e-5, "F": 1.7e-4}),
+}
+
+
+def test_the_reference_matches_scipy(model):
+    """The published _ref.csv (our master running our FMU) against an independent computation of
+    the same scenario: the force pulse on the plant, the controller's input trajectory and
+    reference step, the closed loop's disturbance pulse and x_ref move."""
+    compute, tolerance = SCIPY_REFERENCE[model]
+    reference = xc_read_csv(str(files(model)["_ref.csv"]))
+    t = reference["time"]
+    expected = compute(t, held_inputs(model, t), lqr_gain(plant_params()))
+    assert set(tolerance) == set(reference.dtype.names[1:]) == set(expected)
+    for name, tol in tolerance.items():
+        error = np.max(np.abs(reference[name] - expected[name]))
+        assert error < tol, f"{model}.{name}: {error:.2e} from scipy (tolerance {tol:.1e})"
