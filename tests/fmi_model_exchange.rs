@@ -200,13 +200,27 @@ fn the_closed_loop_derivatives_use_the_gain_at_the_time_set() {
     // SAFETY: `c` is live.
     assert_eq!(unsafe { (me.enter_continuous_time_mode)(fmu.c) }, fmi2OK);
     let w = [-2.0, 2.0, 1.0, 0.0];
-    for t in [0.0, 4.0, 9.9] {
+    // The gain at each time against the reference Riccati sweep written in the tests (backward
+    // RK2 of MODEL.md's Riccati equation, the same grid, interpolated linearly), on and off the
+    // grid: if fmi2SetTime did not move K, every time after 0 would fail.
+    let table = reference_gain_table(&PAPER, [1.0; 4], 1.0, 0.0, 10.0, 1e-3);
+    for t in [0.0, 4.0, 7.3215, 9.9, 9.9995] {
         // SAFETY: `c` is live; four readable values.
         unsafe {
             assert_eq!((me.set_time)(fmu.c, t), fmi2OK);
             assert_eq!((me.set_continuous_states)(fmu.c, w.as_ptr(), 4), fmi2OK);
         }
         let k = fmu.gain();
+        let k_ref = interpolate_gain(&table, 1e-3, t);
+        for j in 0..4 {
+            // Measured at most 7.1e-15 (K_theta = -20.7: rounding).
+            assert_close(
+                k[j],
+                k_ref[j],
+                1e-13 * k_ref[j].abs().max(1.0),
+                &format!("K({t})[{j}] vs the reference sweep"),
+            );
+        }
         let force = -(0..4).map(|j| k[j] * w[j]).sum::<f64>();
         assert!((fmu.get("F") - force).abs() < 1e-12 * force.abs().max(1.0));
         let expected = rhs(w, force);
