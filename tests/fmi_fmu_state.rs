@@ -190,7 +190,8 @@ fn foreign_corrupted_and_stale_states_are_refused_and_change_nothing() {
     // Blobs: another model's, each byte flipped, truncated, extended, another version.
     let bytes = serialize(&plant, plant_state);
     assert_eq!(deserialize(&closed, &bytes).0, fmi2Error);
-    let mut refused = 0;
+    // The flips below cover the four state values at least (8 bytes each), not an empty blob.
+    assert!(bytes.len() > 4 * 8, "{} bytes", bytes.len());
     for i in 0..bytes.len() {
         let mut corrupted = bytes.clone();
         corrupted[i] ^= 0x5a;
@@ -198,9 +199,7 @@ fn foreign_corrupted_and_stale_states_are_refused_and_change_nothing() {
         let (status, state) = deserialize(&fresh, &corrupted);
         assert_eq!(status, fmi2Error, "byte {i} corrupted, yet accepted");
         assert!(state.is_null());
-        refused += 1;
     }
-    assert_eq!(refused, bytes.len());
     for cut in [0, 1, 8, bytes.len() / 2, bytes.len() - 1] {
         let fresh = Fmu::new(Model::InvertedPendulum);
         assert_eq!(
@@ -463,5 +462,17 @@ fn the_fuzz_corpus_holds_current_valid_states() {
             "{} is not a current state of {model:?}: rerun with PENDULUM_WRITE_FUZZ_SEEDS=1",
             path.display()
         );
+        // What is on disk (in write mode too, where the comparison above is with what was just
+        // written) restores, in a fresh instance, the state it was taken from.
+        assert_eq!(committed[0] as usize, index, "{}", path.display());
+        let fresh = Fmu::new(model);
+        let (status, restored) = deserialize(&fresh, &committed[1..]);
+        assert_eq!(status, fmi2OK, "{}", path.display());
+        assert_eq!(set_state(&fresh, restored), fmi2OK);
+        free_state(&fresh, restored);
+        // Initialized (a fresh instance would refuse the step), with the same state.
+        assert_eq!(fresh.do_step(0.0, 0.01), fmi2OK, "{}", path.display());
+        assert_eq!(fmu.do_step(0.0, 0.01), fmi2OK);
+        assert_eq!(fresh.state(), fmu.state(), "{}", path.display());
     }
 }

@@ -306,9 +306,11 @@ fn table() -> Vec<(&'static str, &'static [S], Call, fmi2Status)> {
 
 #[test]
 fn every_function_in_every_state_answers_as_the_standard_table_says() {
-    let mut checked = 0;
+    // Per state: (some function allowed, some function refused), so no state is checked only
+    // one way.
+    let mut both_ways = vec![(false, false); ALL.len()];
     for (function, allowed, call, answer) in table() {
-        for &state in ALL {
+        for (index, &state) in ALL.iter().enumerate() {
             let fmu = instance_in(state);
             let status = call(&fmu);
             if allowed.contains(&state) {
@@ -332,10 +334,19 @@ fn every_function_in_every_state_answers_as_the_standard_table_says() {
                 assert_eq!(fmu.reset(), fmi2OK);
                 fmu.initialize();
             }
-            checked += 1;
+            if allowed.contains(&state) {
+                both_ways[index].0 = true;
+            } else {
+                both_ways[index].1 = true;
+            }
         }
     }
-    assert_eq!(checked, table().len() * ALL.len());
+    for (state, (some_allowed, some_refused)) in ALL.iter().zip(both_ways) {
+        assert!(
+            some_allowed && some_refused,
+            "{state:?}: allowed {some_allowed}, refused {some_refused}"
+        );
+    }
 }
 
 #[test]
@@ -620,9 +631,11 @@ fn me_table() -> Vec<(&'static str, &'static [M], MeCall, fmi2Status)> {
 
 #[test]
 fn every_model_exchange_function_in_every_state_answers_as_the_standard_table_says() {
-    let mut checked = 0;
+    // Per state: (some function allowed, some function refused), so no state is checked only
+    // one way.
+    let mut both_ways = vec![(false, false); ME_ALL.len()];
     for (function, allowed, call, answer) in me_table() {
-        for &state in ME_ALL {
+        for (index, &state) in ME_ALL.iter().enumerate() {
             let fmu = me_instance_in(state);
             let status = call(&fmu);
             if allowed.contains(&state) {
@@ -640,8 +653,17 @@ fn every_model_exchange_function_in_every_state_answers_as_the_standard_table_sa
                     "{function} in {state:?}: the log must name the function: {errors:?}"
                 );
             }
-            checked += 1;
+            if allowed.contains(&state) {
+                both_ways[index].0 = true;
+            } else {
+                both_ways[index].1 = true;
+            }
         }
     }
-    assert_eq!(checked, me_table().len() * ME_ALL.len());
+    for (state, (some_allowed, some_refused)) in ME_ALL.iter().zip(both_ways) {
+        assert!(
+            some_allowed && some_refused,
+            "{state:?}: allowed {some_allowed}, refused {some_refused}"
+        );
+    }
 }
