@@ -90,19 +90,27 @@ cargo_win64() {
     printf '%s\n' "$target_dir/x86_64-pc-windows-gnu/release"
 }
 
+# Each build's folder is taken on a line of its own: a failure inside "$(...)" in printf's
+# arguments would not stop the script, and a stale binary would be printed as if just built.
 build_win64() {
-    printf '%s\n' "$(cargo_win64 --lib)/pendulum_fmu.dll"
+    local dir
+    dir=$(cargo_win64 --lib)
+    printf '%s\n' "$dir/pendulum_fmu.dll"
 }
 
 build_win64_panic_probe() {
     # Not shipped: the DLL with the test-only export pendulumTestPanic (cargo feature panic-probe),
     # in a target folder of its own so that the shipped DLL is never rebuilt with it.
-    printf '%s\n' "$(WIN64_TARGET_SUFFIX=-panic-probe cargo_win64 --lib --features panic-probe)/pendulum_fmu.dll"
+    local dir
+    dir=$(WIN64_TARGET_SUFFIX=-panic-probe cargo_win64 --lib --features panic-probe)
+    printf '%s\n' "$dir/pendulum_fmu.dll"
 }
 
 build_win64_exe() {
     # Not shipped: the simulate master for Windows, which tests/python/test_win64.py runs under wine.
-    printf '%s\n' "$(cargo_win64 --bin pendulum-fmu)/pendulum-fmu.exe"
+    local dir
+    dir=$(cargo_win64 --bin pendulum-fmu)
+    printf '%s\n' "$dir/pendulum-fmu.exe"
 }
 
 case "${1:-}" in

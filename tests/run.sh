@@ -64,6 +64,8 @@ fi
 banner "cargo fmt --check && cargo clippy -D warnings && cargo doc -D warnings"
 cargo fmt --check
 cargo clippy --release --all-targets -- -D warnings
+# The test-only panic export (feature panic-probe, built for the tests under wine) is linted too.
+cargo clippy --release --lib --features panic-probe -- -D warnings
 # Broken intra-doc links and the like (the library's docs are read with `cargo doc`).
 RUSTDOCFLAGS="-D warnings" cargo doc --release --no-deps --lib
 

@@ -1165,8 +1165,35 @@ pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
 /// TEST-ONLY (cargo feature `panic-probe`, never in an exported FMU): panics inside the guard
 /// every FMI function runs in, so that a test can show the panic is caught and answered with
 /// `fmi2Error` and a log message on every platform (tests/python/test_win64.py, under wine).
+///
+/// # Safety
+/// The FMI 2.0 contract (see the [module documentation](self)).
 #[cfg(feature = "panic-probe")]
 #[no_mangle]
-pub extern "C" fn pendulumTestPanic(c: fmi2Component) -> fmi2Status {
-    with_instance(c, "pendulumTestPanic", |_| panic!("pendulumTestPanic"))
+pub unsafe extern "C" fn pendulumTestPanic(c: fmi2Component) -> fmi2Status {
+    // SAFETY: the FMI contract (module documentation): `c` is NULL or a live instance.
+    unsafe { with_instance(c, "pendulumTestPanic", |_| panic!("pendulumTestPanic")) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A panic inside one of our functions leaves its message for the importer's logger (the
+    /// hook records it), and nothing else in LAST_PANIC once taken.
+    #[test]
+    fn a_caught_panic_leaves_its_message() {
+        install_panic_hook();
+        LAST_PANIC.with(|p| p.borrow_mut().clear());
+        let result: Option<()> = guarded(|| panic!("the answer is not 42"));
+        assert!(result.is_none());
+        let message = LAST_PANIC.with(|p| std::mem::take(&mut *p.borrow_mut()));
+        assert!(
+            message.contains("the answer is not 42"),
+            "recorded message: {message:?}"
+        );
+        assert_eq!(guarded(|| 7), Some(7));
+        assert!(LAST_PANIC.with(|p| p.borrow().is_empty()));
+        assert!(!INSIDE_FMU.with(Cell::get), "the guard resets the flag");
+    }
 }
