@@ -65,9 +65,15 @@ def test_a_chunk_that_fails_on_every_retry_is_lost_with_the_reason(tmp_path, fau
     binary = tmp_path / "pendulum-fmu"
     binary.write_text(FAULTY[fault])
     binary.chmod(0o755)
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
-            Client(cluster) as client:
-        rows = module.run_sweep(client, plan, "native", str(binary), chunk=4 if fault == "kills its worker" else 2)
+    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None)
+    try:
+        with Client(cluster) as client:
+            rows = module.run_sweep(client, plan, "native", str(binary), chunk=4 if fault == "kills its worker" else 2)
+            # The nanny restarts a killed worker; closing the cluster in the middle of that restart
+            # was seen to hang distributed's close for good, so let the new worker come up first.
+            client.wait_for_workers(1, timeout=120)
+    finally:
+        cluster.close(timeout=120)
     assert len(rows) == 4
     outcomes = [r.split(",")[1] for r in rows]
     assert outcomes == ["lost"] * 4, rows
