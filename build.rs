@@ -709,7 +709,7 @@ fn emit_module(code: &mut String, d: &Description, guid: &str, xml_name: &str, f
     }
     w(code, "    ];\n\n".into());
 
-    w(code, "    pub static INFO: ModelInfo = ModelInfo { model_identifier: MODEL_IDENTIFIER, guid: GUID, model_description_xml: MODEL_DESCRIPTION_XML, variables: VARIABLES, log_categories: LOG_CATEGORIES, default_start_time: DEFAULT_START_TIME, default_stop_time: DEFAULT_STOP_TIME, default_step_size: DEFAULT_STEP_SIZE, documentation_html: DOCUMENTATION_HTML, model_exchange: MODEL_EXCHANGE, continuous_states: CONTINUOUS_STATES, derivatives: DERIVATIVES, nominals: NOMINALS, event_indicators: EVENT_INDICATORS };\n\n".into());
+    w(code, "    pub static INFO: ModelInfo = ModelInfo { model_identifier: MODEL_IDENTIFIER, guid: GUID, model_description_xml: MODEL_DESCRIPTION_XML, variables: VARIABLES, log_categories: LOG_CATEGORIES, default_start_time: DEFAULT_START_TIME, default_stop_time: DEFAULT_STOP_TIME, default_step_size: DEFAULT_STEP_SIZE, documentation_html: DOCUMENTATION_HTML, model_exchange: MODEL_EXCHANGE, continuous_states: CONTINUOUS_STATES, derivatives: DERIVATIVES, nominals: NOMINALS, event_indicators: EVENT_INDICATORS, start_parameters: Values::START_PARAMETERS };\n\n".into());
 
     // The model's own values: every variable but the independent one (the FMI layer's time).
     let stored: Vec<&Variable> = d.variables.iter().filter(|v| !is_independent(v)).collect();

@@ -124,8 +124,84 @@ fn the_last_value_set_wins_in_co_simulation_and_model_exchange() {
             [0.8, 0.8],
             "{model:?}"
         );
-        assert_eq!(fmu.exit_init(), fmi2OK);
+        // Both sides of two pairs were given different values: a warning for each.
+        assert_eq!(fmu.exit_init(), fmi2Warning, "{model:?}");
+        assert_eq!(fmu.records_with(fmi2Warning).len(), 2, "{model:?}");
         assert_eq!(fmu.get("theta"), 0.8, "{model:?}");
+    }
+}
+
+/// A Co-Simulation and a Model Exchange instance of a model.
+const INTERFACES: [fn(Model) -> Fmu; 2] = [Fmu::new, Fmu::model_exchange];
+
+#[test]
+fn both_sides_of_a_pair_set_to_different_values_warn_at_the_end_of_initialization() {
+    for (model, instance) in WITH_STATE
+        .into_iter()
+        .flat_map(|m| INTERFACES.map(|i| (m, i)))
+    {
+        let fmu = instance(model);
+        assert_eq!(fmu.setup(0.0, None), fmi2OK);
+        assert_eq!(fmu.set("theta", 0.1), fmi2OK);
+        assert_eq!(fmu.enter_init(), fmi2OK);
+        assert_eq!(fmu.set("theta_start", 0.2), fmi2OK);
+        assert_eq!(fmu.exit_init(), fmi2Warning, "{model:?}");
+        let warnings = fmu.records_with(fmi2Warning);
+        assert_eq!(warnings.len(), 1, "{model:?}: {warnings:?}");
+        let w = &warnings[0];
+        assert_eq!(w.category, "logStatusWarning", "{model:?}");
+        for part in [
+            "fmi2ExitInitializationMode",
+            "theta = 0.1",
+            "theta_start = 0.2",
+            "theta = 0.2 is used",
+        ] {
+            assert!(w.message.contains(part), "{model:?}: {part:?} in {w:?}");
+        }
+        assert_eq!(fmu.get("theta"), 0.2, "{model:?}: the last one set wins");
+
+        // The other order: the state set directly, last, is used.
+        let fmu = instance(model);
+        assert_eq!(fmu.setup(0.0, None), fmi2OK);
+        assert_eq!(fmu.set("x_dot_start", -0.5), fmi2OK);
+        assert_eq!(fmu.set("x_dot", 0.25), fmi2OK);
+        assert_eq!(fmu.enter_init(), fmi2OK);
+        assert_eq!(fmu.exit_init(), fmi2Warning, "{model:?}");
+        let warnings = fmu.records_with(fmi2Warning);
+        assert_eq!(warnings.len(), 1, "{model:?}: {warnings:?}");
+        for part in ["x_dot = 0.25", "x_dot_start = -0.5", "x_dot = 0.25 is used"] {
+            assert!(
+                warnings[0].message.contains(part),
+                "{model:?}: {part:?} in {warnings:?}"
+            );
+        }
+        assert_eq!(fmu.get("x_dot"), 0.25, "{model:?}");
+    }
+}
+
+#[test]
+fn one_side_of_a_pair_or_both_alike_initialize_quietly() {
+    for (model, instance) in WITH_STATE
+        .into_iter()
+        .flat_map(|m| INTERFACES.map(|i| (m, i)))
+    {
+        let fmu = instance(model);
+        assert_eq!(fmu.setup(0.0, None), fmi2OK);
+        assert_eq!(fmu.set("theta", 0.1), fmi2OK); // one side only
+        assert_eq!(fmu.set("x_start", 0.3), fmi2OK); // the other side only
+        assert_eq!(fmu.set("theta_dot", -0.2), fmi2OK); // both, to the same value
+        assert_eq!(fmu.set("theta_dot_start", -0.2), fmi2OK);
+        assert_eq!(fmu.enter_init(), fmi2OK);
+        assert_eq!(fmu.exit_init(), fmi2OK, "{model:?}");
+        assert_eq!(fmu.records_with(fmi2Warning), [], "{model:?}");
+        // A pair set differently before an fmi2Reset does not warn after it.
+        assert_eq!(fmu.reset(), fmi2OK);
+        assert_eq!(fmu.set("theta", 0.5), fmi2OK);
+        assert_eq!(fmu.set("theta_start", 0.6), fmi2OK);
+        assert_eq!(fmu.reset(), fmi2OK);
+        assert_eq!(fmu.setup(0.0, None), fmi2OK);
+        assert_eq!(fmu.enter_init(), fmi2OK);
+        assert_eq!(fmu.exit_init(), fmi2OK, "{model:?}");
     }
 }
 

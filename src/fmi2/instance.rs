@@ -138,6 +138,35 @@ impl Refusal {
 
 /// Never report a non-finite value as OK: values set within range can still overflow what is
 /// computed from them (the energy of a state of 1e200).
+/// The warnings for start-parameter pairs whose two sides were both set, to different values,
+/// before initialization ended (`sets`: value reference and value, in the order set). The last
+/// one set is the one used: setting `NAME_start` sets `NAME` too, setting `NAME` leaves
+/// `NAME_start` alone.
+fn start_pair_conflicts(info: &ModelInfo, sets: &[(u32, f64)]) -> Vec<String> {
+    let last_set = |vr: u32| {
+        sets.iter()
+            .rposition(|(r, _)| *r == vr)
+            .map(|k| (k, sets[k].1))
+    };
+    let name = |vr: u32| info.variable(vr).map_or("?", |v| v.name);
+    info.start_parameters
+        .iter()
+        .filter_map(|&(p, v)| {
+            let ((kp, start), (kv, direct)) = (last_set(p)?, last_set(v)?);
+            if start == direct {
+                return None;
+            }
+            let (used, used_name) = if kp > kv { (start, name(p)) } else { (direct, name(v)) };
+            Some(format!(
+                "{} = {direct} and {} = {start} were both set before initialization; {} = {used} is used ({used_name} was set last)",
+                name(v),
+                name(p),
+                name(v),
+            ))
+        })
+        .collect()
+}
+
 fn not_finite(name: &str, value: f64) -> String {
     format!("{name} = {value}: the value computed from the current values is not finite (they are too large)")
 }
@@ -156,6 +185,9 @@ pub struct Instance {
     terminated: bool,
     /// The strings the last `fmi2GetString` handed out: they live until the next call.
     strings_out: Vec<std::ffi::CString>,
+    /// Before initialization ends: the values set for either side of a start-parameter pair
+    /// (`NAME`, `NAME_start`), in the order they were set, to warn when both disagree.
+    start_pair_sets: Vec<(u32, f64)>,
 }
 
 impl Drop for Instance {
@@ -183,6 +215,7 @@ impl Instance {
             time: 0.0,
             terminated: false,
             strings_out: Vec::new(),
+            start_pair_sets: Vec::new(),
         }
     }
 
@@ -313,7 +346,16 @@ impl Instance {
                         Interface::CoSimulation => State::StepComplete,
                         Interface::ModelExchange => State::EventMode,
                     };
-                    Ok(fmi2OK)
+                    let conflicts = start_pair_conflicts(i.info, &i.start_pair_sets);
+                    i.start_pair_sets.clear();
+                    for conflict in &conflicts {
+                        i.logger.log(fmi2Warning, &format!("{F}: {conflict}"));
+                    }
+                    Ok(if conflicts.is_empty() {
+                        fmi2OK
+                    } else {
+                        fmi2Warning
+                    })
                 }
                 Err(message) => Err(Refusal::new(F, message.to_string())),
             }
@@ -338,6 +380,7 @@ impl Instance {
             i.stop_time = None;
             i.time = 0.0;
             i.terminated = false;
+            i.start_pair_sets.clear();
             Ok(fmi2OK)
         })
     }
@@ -478,8 +521,17 @@ impl Instance {
                     ));
                 }
             }
+            let initializing = matches!(i.state, State::Instantiated | State::InitializationMode);
             for (vr, value) in vrs.iter().zip(values) {
                 i.model.set_real(*vr, *value);
+                let paired = i
+                    .info
+                    .start_parameters
+                    .iter()
+                    .any(|(p, v)| *p == *vr || *v == *vr);
+                if initializing && paired {
+                    i.start_pair_sets.push((*vr, *value));
+                }
             }
             Ok(fmi2OK)
         })

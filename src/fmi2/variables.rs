@@ -103,6 +103,9 @@ pub struct ModelInfo {
     pub nominals: &'static [f64],
     /// `numberOfEventIndicators`.
     pub event_indicators: usize,
+    /// `(NAME_start, NAME)` value references: the start parameters and the variables they
+    /// initialise (setting `NAME_start` sets `NAME` too; the last one set wins).
+    pub start_parameters: &'static [(u32, u32)],
 }
 
 impl ModelInfo {

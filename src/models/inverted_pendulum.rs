@@ -3,14 +3,15 @@
 use super::{vr, Values, INFO};
 use crate::fmi2::{Clock, Model, ModelError, ModelInfo, StepOutcome};
 use crate::models::{
-    cart_pole_of, divergence_reason, integrate_step, position, state_of, state_output_partial,
-    value_hooks,
+    cart_pole_of, completed, divergence_reason, integrate_step, position, state_of,
+    state_output_partial, value_hooks, LargeSubstepWarning,
 };
 use crate::physics::cartpole::{check_parameter, DrivenCartPole, Rule};
 
 #[derive(Default)]
 pub struct InvertedPendulum {
     values: Values,
+    large_substep: LargeSubstepWarning,
 }
 
 impl InvertedPendulum {
@@ -73,8 +74,9 @@ impl Model for InvertedPendulum {
             |_t, w| plant.energy_is_finite(w),
         )?;
         [v.x, v.x_dot, v.theta, v.theta_dot] = w;
+        let h = v.h;
         Ok(match result {
-            Ok(()) => StepOutcome::Completed,
+            Ok(()) => completed([self.large_substep.check(step, h)]),
             Err(t) => StepOutcome::Diverged {
                 last_successful_time: t,
                 reason: divergence_reason(t),

@@ -4,8 +4,9 @@
 use super::{vr, Values, INFO};
 use crate::fmi2::{Clock, Model, ModelError, ModelInfo, StepOutcome};
 use crate::models::{
-    cart_pole_of, controller_state_hooks, divergence_reason, integrate_step, lqr_design_of,
-    position, state_of, state_output_partial, value_hooks, GainCache,
+    cart_pole_of, completed, controller_state_hooks, divergence_reason, integrate_step,
+    lqr_design_of, position, state_of, state_output_partial, value_hooks, GainCache,
+    LargeSubstepWarning,
 };
 use crate::physics::cartpole::{check_parameter, DrivenCartPole, Rule};
 use crate::physics::lqr::LqrFeedback;
@@ -14,6 +15,7 @@ use crate::physics::lqr::LqrFeedback;
 pub struct InvertedPendulumLqr {
     values: Values,
     gain: GainCache,
+    large_substep: LargeSubstepWarning,
 }
 
 impl Model for InvertedPendulumLqr {
@@ -99,11 +101,12 @@ impl Model for InvertedPendulumLqr {
             |t, w| plant.energy_is_finite(w) && schedule.control_is_finite(t, w, &w_ref),
         )?;
         [v.x, v.x_dot, v.theta, v.theta_dot] = w;
+        let h = v.h;
         Ok(match result {
-            Ok(()) => match self.gain.beyond_horizon_warning(time + step) {
-                Some(warning) => StepOutcome::CompletedWithWarning(warning),
-                None => StepOutcome::Completed,
-            },
+            Ok(()) => completed([
+                self.gain.beyond_horizon_warning(time + step),
+                self.large_substep.check(step, h),
+            ]),
             Err(t) => StepOutcome::Diverged {
                 last_successful_time: t,
                 reason: divergence_reason(t),

@@ -104,6 +104,38 @@ pub fn integrate_step<const N: usize>(
     Ok(Ok(()))
 }
 
+/// The one warning of an instance whose `h` is larger than a communication step: such a step is
+/// integrated in one RK2 substep of the step's length, as [`substep_count`] has always done.
+#[derive(Default)]
+pub struct LargeSubstepWarning {
+    warned: bool,
+}
+
+impl LargeSubstepWarning {
+    /// The warning, the first time `h` exceeds `step` (beyond the rounding [`substep_count`]
+    /// forgives); `None` after that or otherwise.
+    pub fn check(&mut self, step: f64, h: f64) -> Option<String> {
+        if self.warned || step / h >= 1.0 - 1e-9 {
+            return None;
+        }
+        self.warned = true;
+        Some(format!(
+            "h = {h} is larger than the communication step {step}: the step is integrated in one RK2 substep of {step} (h is cut to the step; this warning is given once)"
+        ))
+    }
+}
+
+/// A completed step's outcome with the warnings it raised (joined), if any.
+pub fn completed(warnings: impl IntoIterator<Item = Option<String>>) -> crate::fmi2::StepOutcome {
+    use crate::fmi2::StepOutcome;
+    let warnings: Vec<String> = warnings.into_iter().flatten().collect();
+    if warnings.is_empty() {
+        StepOutcome::Completed
+    } else {
+        StepOutcome::CompletedWithWarning(warnings.join("; "))
+    }
+}
+
 /// The hooks that hand the FMI layer a model's generated values (a model with a field `values`),
 /// from which FMU states are saved and restored by default.
 macro_rules! value_hooks {
