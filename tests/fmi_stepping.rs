@@ -53,7 +53,8 @@ fn substeps_are_ceil_of_h_over_h_and_land_exactly() {
     );
     // Variable communication steps: 0.013 -> 2 substeps of 0.0065, 0.005 -> 1 substep.
     assert_eq!(fmu.do_step(0.07, 0.013), fmi2OK);
-    assert_eq!(fmu.do_step(0.083, 0.005), fmi2OK);
+    // h = 0.01 > 0.005: the step is cut to 0.005, with the instance's one warning.
+    assert_eq!(fmu.do_step(0.083, 0.005), fmi2Warning);
     let (status, t) = fmu.real_status(fmi2LastSuccessfulTime);
     assert_eq!(status, fmi2OK);
     assert_close(t, 0.088, 1e-15, "time after variable steps");
@@ -69,6 +70,46 @@ fn substeps_are_ceil_of_h_over_h_and_land_exactly() {
     );
     assert_state_close(fmu.state(), expected, 1e-11, "a long step");
     assert!(fmu.records_with(fmi2Error).is_empty());
+}
+
+/// Steps of `step` from t = 0 for an instance of `model` with `h`, after a first one returning
+/// `first`; the final state and the warnings logged.
+fn run_with_h(model: Model, h: f64, step: f64, first: fmi2Status) -> ([f64; 4], Vec<Record>) {
+    let fmu = Fmu::new(model);
+    assert_eq!(fmu.set("h", h), fmi2OK);
+    fmu.initialize();
+    assert_eq!(
+        fmu.do_step(0.0, step),
+        first,
+        "{model:?}: {:?}",
+        fmu.records()
+    );
+    fmu.run(step, step, 20);
+    (fmu.state(), fmu.records_with(fmi2Warning))
+}
+
+#[test]
+fn an_h_larger_than_the_step_is_cut_to_the_step_with_one_warning() {
+    for model in [Model::InvertedPendulum, Model::InvertedPendulumLqr] {
+        let (cut, warnings) = run_with_h(model, 0.05, 0.01, fmi2Warning);
+        assert_eq!(
+            warnings.len(),
+            1,
+            "{model:?}: once per instance: {warnings:?}"
+        );
+        let w = &warnings[0];
+        assert_eq!(w.category, "logStatusWarning", "{model:?}");
+        for part in ["fmi2DoStep", "h = 0.05", "communication step 0.01"] {
+            assert!(w.message.contains(part), "{model:?}: {part:?} in {w:?}");
+        }
+        // The result is that of h = the step, bit for bit, which warns about nothing.
+        let (same, none) = run_with_h(model, 0.01, 0.01, fmi2OK);
+        assert_eq!(none, [], "{model:?}");
+        assert_eq!(cut.map(f64::to_bits), same.map(f64::to_bits), "{model:?}");
+        // h smaller than the step (several substeps) warns about nothing either.
+        let (_, none) = run_with_h(model, 0.001, 0.01, fmi2OK);
+        assert_eq!(none, [], "{model:?}");
+    }
 }
 
 #[test]
