@@ -222,8 +222,9 @@ def test_master_draws_a_progress_bar_only_on_a_terminal(closed_loop_fmu, tmp_pat
     import os
     import pty
     # A run of 100 000 steps, the bar due at once: with stderr on a pseudo-terminal it is drawn...
-    args = [str(MASTER), "simulate", closed_loop_fmu.path, "--step", "1e-4", "--variables", "theta",
-            "--progress-after", "0", "--output", str(tmp_path / "long.csv")]
+    # h = the step: an h larger than the step would warn on stderr (issue 15.6).
+    args = [str(MASTER), "simulate", closed_loop_fmu.path, "--step", "1e-4", "--set", "h=1e-4",
+            "--variables", "theta", "--progress-after", "0", "--output", str(tmp_path / "long.csv")]
     master_fd, slave_fd = pty.openpty()
     try:
         run = subprocess.run(args, stdout=subprocess.DEVNULL, stderr=slave_fd, timeout=120)
