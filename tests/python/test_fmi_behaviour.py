@@ -8,7 +8,7 @@ from ctypes import byref
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import fmi2Error, fmi2LastSuccessfulTime, fmi2Terminated
+from fmpy.fmi2 import fmi2Error, fmi2LastSuccessfulTime, fmi2Terminated, fmi2Warning
 
 from fmu_helpers import UNROUTED, Instance, LogCollector, make_callbacks, simulate
 from pendulum_ref import (
@@ -62,6 +62,25 @@ def test_invalid_parameter_through_simulate_fmu(plant_fmu):
     with pytest.raises(FMICallException):
         simulate(plant_fmu, start_values={"M": -1.0}, logger=log, debug_logging=True)
     assert any(names_parameter(m, "M") for m in log.messages(fmi2Error)), log.dump()
+
+
+def test_both_start_setters_warn_through_simulate_fmu(plant_fmu):
+    """theta and theta_start both given, differently: fmpy goes on (fmi2Warning is not an error),
+    the warning names both values and the one used, and the run starts from that one."""
+    log = LogCollector()
+    result = simulate(plant_fmu, start_values={"theta": 0.1, "theta_start": 0.2}, output=["theta"],
+                      stop_time=0.01, logger=log)
+    warnings = [m for m in log.messages(fmi2Warning) if "fmi2ExitInitializationMode" in m]
+    assert len(warnings) == 1, log.dump()
+    used = float(re.search(r"theta = (\S+) is used", warnings[0]).group(1))
+    assert "theta = 0.1" in warnings[0] and "theta_start = 0.2" in warnings[0], warnings
+    assert result["theta"][0] == used, (result["theta"][0], warnings)
+
+
+def test_one_start_setter_initializes_without_a_warning(plant_fmu):
+    log = LogCollector()
+    simulate(plant_fmu, start_values={"theta": 0.1, "theta_start": 0.1}, stop_time=0.01, logger=log)
+    assert log.messages(fmi2Warning) == [], log.dump()
 
 
 def test_valid_after_invalid_in_another_instance(plant_fmu):
