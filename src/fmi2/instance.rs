@@ -530,6 +530,8 @@ impl Instance {
                     .iter()
                     .any(|(p, v)| *p == *vr || *v == *vr);
                 if initializing && paired {
+                    // The last value of each reference, in the order set: bounded by the pairs.
+                    i.start_pair_sets.retain(|(r, _)| r != vr);
                     i.start_pair_sets.push((*vr, *value));
                 }
             }
