@@ -136,8 +136,6 @@ impl Refusal {
     }
 }
 
-/// Never report a non-finite value as OK: values set within range can still overflow what is
-/// computed from them (the energy of a state of 1e200).
 /// The warnings for start-parameter pairs whose two sides were both set, to different values,
 /// before initialization ended (`sets`: value reference and value, in the order set). The last
 /// one set is the one used: setting `NAME_start` sets `NAME` too, setting `NAME` leaves
@@ -167,6 +165,8 @@ fn start_pair_conflicts(info: &ModelInfo, sets: &[(u32, f64)]) -> Vec<String> {
         .collect()
 }
 
+/// Never report a non-finite value as OK: values set within range can still overflow what is
+/// computed from them (the energy of a state of 1e200).
 fn not_finite(name: &str, value: f64) -> String {
     format!("{name} = {value}: the value computed from the current values is not finite (they are too large)")
 }
