@@ -5,6 +5,12 @@
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 budget=${1:-60}
+# One input may do what one FMU call may: the largest Riccati design the FMUs accept
+# (MAX_RICCATI_POINTS, MAX_RICCATI_SUBSTEPS in src/physics/riccati_sweep.rs) was seen to take
+# 116 s in this unoptimised-for-speed fuzz build (debug assertions on). Slower than this is a hang
+# (libFuzzer's timeout artifact, a failure); below it a slow input is not one (libFuzzer would
+# otherwise save it as a `slow-unit-` artifact after 10 s, which this script counts as a failure).
+unit_limit=300
 CARGO_FUZZ_VERSION=0.13.2
 if ! cargo fuzz --version 2>/dev/null | grep -q "$CARGO_FUZZ_VERSION"; then
     echo "installing cargo-fuzz $CARGO_FUZZ_VERSION"
@@ -15,7 +21,8 @@ for target in deserialize_state call_sequence; do
     mkdir -p "$work"
     echo "fuzzing $target for ${budget} s"
     (cd fuzz && cargo fuzz run "$target" --sanitizer none "../$work" "corpus/$target" -- \
-        -max_total_time="$budget" -print_final_stats=1 2>&1 | tail -n 25)
+        -max_total_time="$budget" -timeout="$unit_limit" -report_slow_units="$unit_limit" \
+        -print_final_stats=1 2>&1 | tail -n 25)
     # A crash leaves an artifact and a non-zero exit (pipefail); say so plainly as well.
     if compgen -G "fuzz/artifacts/$target/*" >/dev/null; then
         echo "error: fuzz target $target found a failing input: fuzz/artifacts/$target/" >&2
