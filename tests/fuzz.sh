@@ -7,7 +7,7 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 budget=${1:-60}
 # One input may do what one FMU call may: the largest Riccati design the FMUs accept
 # (MAX_RICCATI_POINTS, MAX_RICCATI_SUBSTEPS in src/physics/riccati_sweep.rs) was seen to take
-# 116 s in this unoptimised-for-speed fuzz build (debug assertions on). Slower than this is a hang
+# 116 s in this coverage-instrumented fuzz build, sharing 2 cores. Slower than this is a hang
 # (libFuzzer's timeout artifact, a failure); below it a slow input is not one (libFuzzer would
 # otherwise save it as a `slow-unit-` artifact after 10 s, which this script counts as a failure).
 unit_limit=300
