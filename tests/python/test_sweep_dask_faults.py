@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 from dask.distributed import Client, LocalCluster
@@ -56,7 +57,6 @@ FAULTY = {
 
 @pytest.mark.parametrize("fault", sorted(FAULTY))
 def test_a_chunk_that_fails_on_every_retry_is_lost_with_the_reason(tmp_path, fault):
-    module = load_dask_script()
     import json
     plan_path = tmp_path / "plan.json"
     subprocess.run([str(CLI), "sweep", "--fmu", str(FMU), "--vary", "theta=0:1:4", "--plan", str(plan_path)],
@@ -65,15 +65,25 @@ def test_a_chunk_that_fails_on_every_retry_is_lost_with_the_reason(tmp_path, fau
     binary = tmp_path / "pendulum-fmu"
     binary.write_text(FAULTY[fault])
     binary.chmod(0o755)
-    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None)
-    try:
-        with Client(cluster) as client:
-            rows = module.run_sweep(client, plan, "native", str(binary), chunk=4 if fault == "kills its worker" else 2)
-            # The nanny restarts a killed worker; closing the cluster in the middle of that restart
-            # was seen to hang distributed's close for good, so let the new worker come up first.
-            client.wait_for_workers(1, timeout=120)
-    finally:
-        cluster.close(timeout=120)
+    # The cluster lives in a process of its own that ends with os._exit: after its worker was
+    # killed again and again, distributed's LocalCluster.close was seen to hang for good (twice in
+    # 2026-12-16's runs, also after waiting for the replacement worker). Its worker processes end
+    # with their parent (distributed watches it).
+    chunk = 4 if fault == "kills its worker" else 2
+    program = f"""
+import json, os, sys
+sys.path.insert(0, {str(Path(__file__).parent)!r})
+from dask.distributed import Client, LocalCluster
+from test_sweep import load_dask_script
+cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None)
+rows = load_dask_script().run_sweep(Client(cluster), json.loads(open({str(plan_path)!r}).read()),
+                                    "native", {str(binary)!r}, chunk={chunk})
+print(json.dumps(rows), flush=True)
+os._exit(0)
+"""
+    run = subprocess.run([sys.executable, "-c", program], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stdout + run.stderr
+    rows = json.loads(run.stdout.strip().splitlines()[-1])
     assert len(rows) == 4
     outcomes = [r.split(",")[1] for r in rows]
     assert outcomes == ["lost"] * 4, rows
