@@ -1,7 +1,7 @@
 //! `InvertedPendulum`: the plant alone, driven by the input force `F`.
 
 use super::{vr, Values, INFO};
-use crate::fmi2::{Clock, Model, ModelError, ModelInfo, StepOutcome};
+use crate::fmi2::{Clock, Model, ModelError, StepOutcome};
 use crate::models::{
     cart_pole_of, completed, divergence_reason, integrate_step, position, state_of,
     state_output_partial, value_hooks, LargeSubstepWarning,
@@ -22,10 +22,6 @@ impl InvertedPendulum {
 }
 
 impl Model for InvertedPendulum {
-    fn info(&self) -> &'static ModelInfo {
-        &INFO
-    }
-
     value_hooks!();
 
     fn get_real(&mut self, r: u32, _clock: &Clock) -> Result<f64, ModelError> {

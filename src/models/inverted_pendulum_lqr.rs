@@ -2,7 +2,7 @@
 //! (continuous feedback), with a disturbance force and a cart position reference as inputs.
 
 use super::{vr, Values, INFO};
-use crate::fmi2::{Clock, Model, ModelError, ModelInfo, StepOutcome};
+use crate::fmi2::{Clock, Model, ModelError, StepOutcome};
 use crate::models::{
     cart_pole_of, completed, controller_state_hooks, divergence_reason, integrate_step,
     lqr_design_of, position, state_of, state_output_partial, value_hooks, GainCache,
@@ -19,10 +19,6 @@ pub struct InvertedPendulumLqr {
 }
 
 impl Model for InvertedPendulumLqr {
-    fn info(&self) -> &'static ModelInfo {
-        &INFO
-    }
-
     value_hooks!();
 
     fn get_real(&mut self, r: u32, clock: &Clock) -> Result<f64, ModelError> {

@@ -4,7 +4,7 @@
 //! that is the value at t + H for the inputs held over the step (docs/model.md, co-simulation semantics).
 
 use super::{vr, Values, INFO};
-use crate::fmi2::{Clock, Model, ModelError, ModelInfo, StepOutcome};
+use crate::fmi2::{Clock, Model, ModelError, StepOutcome};
 use crate::models::{
     cart_pole_of, controller_state_hooks, lqr_design_of, state_of, value_hooks, GainCache,
 };
@@ -16,10 +16,6 @@ pub struct LqrController {
 }
 
 impl Model for LqrController {
-    fn info(&self) -> &'static ModelInfo {
-        &INFO
-    }
-
     value_hooks!();
 
     fn get_real(&mut self, r: u32, clock: &Clock) -> Result<f64, ModelError> {

@@ -136,10 +136,14 @@ pub fn completed(warnings: impl IntoIterator<Item = Option<String>>) -> crate::f
     }
 }
 
-/// The hooks that hand the FMI layer a model's generated values (a model with a field `values`),
-/// from which FMU states are saved and restored by default.
+/// The hooks every model gets from its generated module: its `INFO`, and its generated values (a
+/// field `values`), from which FMU states are saved and restored by default.
 macro_rules! value_hooks {
     () => {
+        fn info(&self) -> &'static $crate::fmi2::ModelInfo {
+            &INFO
+        }
+
         fn values(&self) -> &dyn $crate::fmi2::ValueArray {
             &self.values
         }

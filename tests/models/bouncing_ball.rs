@@ -4,7 +4,7 @@
 //! of a model with discrete modes (flying, resting).
 
 use super::{vr, Values, INFO};
-use crate::fmi2::{Clock, EventUpdate, Model, ModelError, ModelInfo, StepOutcome};
+use crate::fmi2::{Clock, EventUpdate, Model, ModelError, StepOutcome};
 use crate::models::{integrate_step, substep_count, value_hooks};
 
 #[derive(Default)]
@@ -36,10 +36,6 @@ impl BouncingBall {
 }
 
 impl Model for BouncingBall {
-    fn info(&self) -> &'static ModelInfo {
-        &INFO
-    }
-
     value_hooks!();
 
     fn get_real(&mut self, r: u32, _clock: &Clock) -> Result<f64, ModelError> {
