@@ -2,6 +2,7 @@
 //! stabilising gain, with the result verified (residual and closed-loop stability).
 
 use crate::physics::lyapunov::solve_lyapunov;
+use crate::physics::math;
 use crate::physics::riccati::{
     care_residual, is_finite, symmetrised, LqrProblem, RiccatiError, CARE_RESIDUAL_LIMIT,
 };
@@ -141,7 +142,12 @@ fn bass_stabilising_gain(problem: &LqrProblem) -> Result<RowVector4<f64>, Riccat
     let scale = a.norm().max(1.0);
     // β just above the spectral radius keeps K_0, hence the first Newton iterate, moderate.
     let radius = eigenvalues(a)
-        .map(|values| values.iter().map(|z| z.norm()).fold(0.0, f64::max))
+        .map(|values| {
+            values
+                .iter()
+                .map(|z| math::hypot(z.re, z.im))
+                .fold(0.0, f64::max)
+        })
         .ok_or(RiccatiError::NonFinite {
             stage: "the eigenvalues of A",
         })?;

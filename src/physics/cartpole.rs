@@ -1,5 +1,6 @@
 //! The nonlinear cart-pole of `docs/model.md`: equations of motion, energy, linearisation, parameters.
 
+use crate::physics::math;
 use crate::physics::rk2::VectorField;
 use nalgebra::{Matrix4, Vector4};
 use std::fmt;
@@ -65,7 +66,7 @@ impl CartPole {
         let l = self.pole_length;
         let j = self.pivot_inertia();
         let s = self.cart_mass + m;
-        let (sin, cos) = theta.sin_cos();
+        let (sin, cos) = math::sin_cos(theta);
         let ml = m * l;
         let det = j * s - ml * ml * cos * cos;
         // Generalised forces on the cart and on the pendulum, moved to the right-hand side.
@@ -88,9 +89,9 @@ impl CartPole {
         let s = self.cart_mass + m;
         // Same operations in the same order as the plain formula; see `mul_or_zero`.
         mul_or_zero(0.5 * s * x_dot, x_dot)
-            + mul_or_zero(m * l * x_dot, theta_dot) * theta.cos()
+            + mul_or_zero(m * l * x_dot, theta_dot) * math::cos(theta)
             + mul_or_zero(0.5 * self.pivot_inertia() * theta_dot, theta_dot)
-            + m * self.gravity * l * theta.cos()
+            + m * self.gravity * l * math::cos(theta)
     }
 
     /// Whether [`CartPole::energy`] of `w` is finite, decided without the cosine where possible:
@@ -113,7 +114,7 @@ impl CartPole {
     /// Horizontal momentum `S x_d + m l cos(th) th_d`, conserved when `F = b = 0`.
     pub fn horizontal_momentum(&self, w: &State) -> f64 {
         let m = self.pole_mass;
-        (self.cart_mass + m) * w[1] + m * self.pole_length * w[2].cos() * w[3]
+        (self.cart_mass + m) * w[1] + m * self.pole_length * math::cos(w[2]) * w[3]
     }
 
     /// Analytic Jacobians `(A, B)` of [`CartPole::derivatives`] at `w = 0, F = 0` (docs/model.md,
@@ -609,7 +610,7 @@ mod tests {
         let l = plant.pole_length;
         let j = plant.pole_inertia + m * l * l;
         let s = plant.cart_mass + m;
-        let (sin, cos) = theta.sin_cos();
+        let (sin, cos) = math::sin_cos(theta);
         let ml = m * l;
         let det = j * s - ml * ml * cos * cos;
         let cart_side = force - plant.cart_friction * x_dot + ml * theta_dot * theta_dot * sin;
@@ -621,9 +622,9 @@ mod tests {
             (s * pole_side - ml * cos * cart_side) / det,
         ];
         let energy = 0.5 * s * x_dot * x_dot
-            + m * l * x_dot * theta_dot * theta.cos()
+            + m * l * x_dot * theta_dot * math::cos(theta)
             + 0.5 * j * theta_dot * theta_dot
-            + m * plant.gravity * l * theta.cos();
+            + m * plant.gravity * l * math::cos(theta);
         (dw, energy)
     }
 

@@ -111,7 +111,7 @@ impl CartPole {
         let x_dot = Dual::new(w[1], dw[1]);
         let theta = Dual::new(w[2], dw[2]);
         let theta_dot = Dual::new(w[3], dw[3]);
-        let (sin, cos) = theta.sin_cos();
+        let (sin, cos) = Dual::sin_cos(theta);
         let det = j * s - ml * ml * cos * cos;
         let cart_side = Dual::new(force, dforce) - b * x_dot + ml * theta_dot * theta_dot * sin;
         let pole_side = ml * g * sin - c * theta_dot;
@@ -130,7 +130,7 @@ impl CartPole {
         let x_dot = Dual::new(w[1], dw[1]);
         let theta = Dual::new(w[2], dw[2]);
         let theta_dot = Dual::new(w[3], dw[3]);
-        let (_, cos) = theta.sin_cos();
+        let (_, cos) = Dual::sin_cos(theta);
         let energy = s * x_dot * x_dot * 0.5
             + m * l * x_dot * theta_dot * cos
             + j * theta_dot * theta_dot * 0.5

@@ -24,7 +24,7 @@ impl Dual {
 
     /// `(sin, cos)` of `self`.
     pub fn sin_cos(self) -> (Dual, Dual) {
-        let (sin, cos) = self.v.sin_cos();
+        let (sin, cos) = super::math::sin_cos(self.v);
         (Dual::new(sin, cos * self.d), Dual::new(cos, -sin * self.d))
     }
 }

@@ -2,6 +2,7 @@
 //! gradient of its energy: what implicit solvers and directional derivatives need.
 
 use crate::physics::cartpole::{CartPole, State};
+use crate::physics::math;
 use nalgebra::{Matrix4, Vector4};
 
 impl CartPole {
@@ -13,7 +14,7 @@ impl CartPole {
         let s_mass = self.cart_mass + m;
         let ml = m * l;
         let [_, x_dot, theta, theta_dot] = *w;
-        let (sin, cos) = theta.sin_cos();
+        let (sin, cos) = math::sin_cos(theta);
         // The generalised forces of docs/model.md, their partials in (x_dot, theta, theta_dot, F).
         let cart = force - b * x_dot + ml * theta_dot * theta_dot * sin;
         let pole = ml * g * sin - c * theta_dot;
@@ -55,7 +56,7 @@ impl CartPole {
         let (m, l, g) = (self.pole_mass, self.pole_length, self.gravity);
         let j = self.pole_inertia + m * l * l;
         let [_, x_dot, theta, theta_dot] = *w;
-        let (sin, cos) = theta.sin_cos();
+        let (sin, cos) = math::sin_cos(theta);
         [
             0.0,
             (self.cart_mass + m) * x_dot + m * l * theta_dot * cos,

@@ -10,6 +10,7 @@ mod dual;
 pub mod jacobian;
 pub mod lqr;
 mod lyapunov;
+pub mod math;
 pub mod riccati;
 mod riccati_sweep;
 mod riccati_sweep_tangent;

@@ -3,7 +3,7 @@
 //! Riccati flow that choose its sub-steps.
 
 use crate::physics::riccati::{is_finite, symmetrised, LqrProblem, RiccatiError};
-use crate::physics::{array4, ceil, columns4};
+use crate::physics::{array4, ceil, columns4, math};
 use nalgebra::{Matrix4, SMatrix};
 
 /// Most points (grid intervals + 1) a backward sweep may produce: 10 million Matrix4 are 1.28 GB.
@@ -232,7 +232,7 @@ fn rate_bound_settling<const KINEMATIC: bool>(
         power = square_columns(&power);
     }
     Rate {
-        value: 2.0 * scale * sum_of_squares(&power).sqrt().powf(1.0 / 16.0),
+        value: 2.0 * scale * math::powf(sum_of_squares(&power).sqrt(), 1.0 / 16.0),
         exact: true,
     }
 }
@@ -465,7 +465,7 @@ pub fn hamiltonian_rate_bound(problem: &LqrProblem) -> f64 {
     for _ in 0..4 {
         power = power * power;
     }
-    2.0 * scale * power.norm().powf(1.0 / 16.0)
+    2.0 * scale * math::powf(power.norm(), 1.0 / 16.0)
 }
 
 #[cfg(test)]

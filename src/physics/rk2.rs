@@ -218,7 +218,7 @@ mod tests {
         let plain = |w: &State| -> State {
             let (m, l) = (plant.pole_mass, plant.pole_length);
             let (j, s, ml) = (plant.pole_inertia + m * l * l, plant.cart_mass + m, m * l);
-            let (sin, cos) = w[2].sin_cos();
+            let (sin, cos) = crate::physics::math::sin_cos(w[2]);
             let det = j * s - ml * ml * cos * cos;
             let cart = force(w) + ml * w[3] * w[3] * sin;
             let pole = ml * plant.gravity * sin;
