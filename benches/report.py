@@ -33,12 +33,6 @@ def results(name):
     return values
 
 
-python = json.loads((target / "bench-results" / "python.json").read_text())
-row2 = results("row2")
-row4 = results("row4") if (target / "bench-results" / "row4.txt").is_file() else {}
-row6 = results("row6")
-
-
 def t(ns):
     """A duration, in the unit that suits it."""
     if ns < 1e3:
@@ -53,6 +47,63 @@ def t(ns):
 def yes(ok):
     return "**yes**" if ok else "**no**"
 
+
+def row9_lines(values):
+    """Row 9 (benches/libm.rs): the libm crate against the platform's C library, paired."""
+    libc = " ".join(platform.libc_ver()) or "the platform's C library"
+
+    def side(key, suffix):
+        return float(values[f"{key}_{suffix}"])
+    met_step = side("step", "ratio") <= 1.1
+    inits = ("init_infinite", "init_finite_10s")
+    met_init = all(side(k, "ratio") <= 1.1 for k in inits)
+    calls = ("call_sin_cos", "call_hypot", "call_pow")
+    return [
+        ("9. the `libm` crate's sin/cos/pow/hypot (the same bits on every platform): fmi2DoStep, "
+         "H = h = 1 ms (ns/step)", t(side("step", "ours_ns")),
+         f"the platform's ({libc}): {t(side('step', 'peer_ns'))}",
+         f"{side('step', 'ratio'):.2f}x (paired); example 4 after 1 s differs by up to "
+         f"{values['example4_1s_max_ulp_difference']} ulp", "<= 1.1x", yes(met_step)),
+        ("9. the same, instantiate → exit initialization, infinite / 10 s finite horizon",
+         " / ".join(t(side(k, "ours_ns")) for k in inits),
+         f"{libc}: " + " / ".join(t(side(k, "peer_ns")) for k in inits),
+         " / ".join(f"{side(k, 'ratio'):.2f}x" for k in inits), "<= 1.1x", yes(met_init)),
+        ("9. the same, per call: sin_cos / hypot / pow",
+         " / ".join(t(side(k, "ours_ns")) for k in calls),
+         f"{libc}: " + " / ".join(t(side(k, "peer_ns")) for k in calls),
+         " / ".join(f"{side(k, 'ratio'):.2f}x" for k in calls), "(no target)", "—"),
+    ]
+
+
+if "--only-row9" in sys.argv:
+    # Row 9 run alone (./benches/run.sh --row9): its lines replace those in OUTPUT_MD, and the
+    # notes are brought up to date; every other row stays as the last full run wrote it.
+    old = output.read_text().splitlines()
+    old = [line for line in old if not line.startswith("| 9. ")]
+    last_row = max(i for i, line in enumerate(old) if line.startswith("| "))
+    notes_at = old.index("## What each row measures")
+    new = ["| " + " | ".join(r) + " |" for r in row9_lines(results("row9"))]
+    notes = Path(__file__).with_name("NOTES.md").read_text().rstrip().splitlines()
+    # The notes of rows run alone before (hand-written for row 8) are kept; row 9's is new.
+    alone, keep = [], False
+    for line in old[notes_at:]:
+        keep = keep or (line.startswith("  (Row ") and not line.startswith("  (Row 9"))
+        if keep:
+            alone.append(line)
+            keep = not line.rstrip().endswith(")")
+    day = datetime.fromtimestamp((target / "bench-results" / "row9.txt").stat().st_mtime,
+                                 timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    alone.append(f"  (Row 9 was run alone, {day}, by `./benches/run.sh --row9`, and written into the "
+                 "table of the full run above; the next `./benches/run.sh` writes every row.)")
+    output.write_text("\n".join(old[:last_row + 1] + new + old[last_row + 1:notes_at] + notes + alone
+                                + [""]))
+    print(f"wrote row 9 into {output}")
+    sys.exit(0)
+
+python = json.loads((target / "bench-results" / "python.json").read_text())
+row2 = results("row2")
+row4 = results("row4") if (target / "bench-results" / "row4.txt").is_file() else {}
+row6 = results("row6")
 
 rows = []
 
@@ -163,6 +214,13 @@ rows.append((f"8. {dask['grid']} x {dask['grid']} ROA sweep on Dask, {dask['work
              f"`pendulum-fmu sweep`: {dask['native_s']:.2f} s, {dask['native_rust_per_thread']:.0f} runs/s/thread",
              f"{dask['ratio']:.2f}x; CSVs {'identical' if dask['identical'] else 'DIFFER'}",
              "<= 2x, identical", yes(met)))
+
+# Row 9 (benches/libm.rs).
+rows += row9_lines(results("row9"))
+
+
+
+rows += row9_lines(results("row9"))
 
 cpu = "unknown"
 cores = "?"

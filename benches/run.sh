@@ -10,6 +10,20 @@ ROOT=$(pwd)
 QUICK=0
 [[ "${1:-}" == "--quick" ]] && QUICK=1
 
+# Row 9's peer: the FMU binary with the platform's libm (benches/libm.rs says why).
+LIBM_PEER="$ROOT/target/bench-platform-libm/release/libpendulum_fmu.so"
+run_row9() {
+    cargo build --release --lib --no-default-features --target-dir target/bench-platform-libm
+    rm -f target/bench-results/row9.txt
+    PENDULUM_PLATFORM_LIBM_LIBRARY="$LIBM_PEER" cargo bench --bench libm -- "$@"
+}
+#   ./benches/run.sh --row9   row 9 alone, written into the existing BENCHMARKS.md
+if [[ "${1:-}" == "--row9" ]]; then
+    run_row9
+    python3 benches/report.py target BENCHMARKS.md --only-row9
+    exit 0
+fi
+
 VENV="$ROOT/target/bench-venv"
 REQ="$ROOT/benches/requirements.txt"
 STAMP="$VENV/.requirements.sha256"
@@ -61,6 +75,7 @@ fi
 echo "==== Rust benches (criterion)"
 PYTHONHOME="$PYHOME" PENDULUM_LIBPYTHON="$LIBPYTHON" PENDULUM_PYFMU_DIR="$PYFMU/unpacked" \
     cargo bench --bench step --bench init --bench scale --bench pyfmu -- "${BENCH_ARGS[@]}"
+run_row9 "${BENCH_ARGS[@]}"
 
 echo "==== Python benches"
 "$PY" benches/python/bench.py "$OUR_FMU" "$PY_FMU" target/bench-results/python.json "${PY_ARGS[@]}"

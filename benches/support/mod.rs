@@ -87,8 +87,14 @@ macro_rules! symbol {
 impl Fmi {
     /// The FMU binary, through `dlopen`, as an importer sees it.
     pub fn load() -> Fmi {
+        Fmi::load_from(&library_path())
+    }
+
+    /// A build of the FMU binary at `path` (row 9's peer: the same source, other features).
+    pub fn load_from(path: &Path) -> Fmi {
         // SAFETY: loading our own cdylib runs no initialisation code beyond Rust's statics.
-        let library = unsafe { Library::new(library_path()) }.expect("load the FMU binary");
+        let library = unsafe { Library::new(path) }
+            .unwrap_or_else(|e| panic!("load the FMU binary {}: {e}", path.display()));
         Fmi {
             instantiate: symbol!(library, "fmi2Instantiate"),
             setup: symbol!(library, "fmi2SetupExperiment"),
