@@ -1,11 +1,15 @@
 """`export`'s platform handling as a user meets it: unknown platforms and missing cross toolchains
 are errors naming the fix; a --library needing a newer glibc than 2.17 is packaged only with a
-loud warning naming the glibc it needs (read here independently, with objdump)."""
+loud warning naming the glibc it needs (read here independently, with objdump); the shipped .so
+imports nothing from libm."""
 
 import re
 import subprocess
+import zipfile
 
-from fmu_helpers import REPO_ROOT
+import pytest
+
+from fmu_helpers import MODELS, REPO_ROOT
 
 MASTER = REPO_ROOT / "target" / "release" / "pendulum-fmu"
 NATIVE_LIBRARY = REPO_ROOT / "target" / "release" / "libpendulum_fmu.so"
@@ -49,3 +53,24 @@ def test_a_given_library_says_which_glibc_it_needs_and_warns_above_2_17(tmp_path
     warned = f"warning: {NATIVE_LIBRARY} needs glibc {version} or newer" in run.stderr
     assert warned == (needed > (2, 17)), run.stderr
     assert (tmp_path / "InvertedPendulumLqr.fmu").is_file()
+
+
+# What the physics could take from the C library's libm (src/physics/math.rs takes them from the
+# `libm` crate instead, so that every platform gives the same bits).
+LIBM_FUNCTIONS = {"sin", "cos", "sincos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh",
+                  "tanh", "exp", "exp2", "expm1", "log", "log2", "log10", "log1p", "pow", "hypot",
+                  "cbrt", "fma"}
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_the_shipped_so_needs_nothing_from_libm(model, tmp_path):
+    fmu = REPO_ROOT / "target" / "fmu" / f"{model}.fmu"
+    assert fmu.is_file(), f"{fmu} is missing: run `cargo run --release -- export`"
+    with zipfile.ZipFile(fmu) as z:
+        library = z.extract(f"binaries/linux64/{model}.so", tmp_path)
+    dynamic = subprocess.run(["objdump", "-T", library], check=True, capture_output=True, text=True).stdout
+    undefined = {line.split()[-1] for line in dynamic.splitlines() if "*UND*" in line}
+    assert "malloc" in undefined  # the table was read
+    assert not undefined & LIBM_FUNCTIONS, sorted(undefined & LIBM_FUNCTIONS)
+    needed = subprocess.run(["objdump", "-p", library], check=True, capture_output=True, text=True).stdout
+    assert "libm.so" not in needed

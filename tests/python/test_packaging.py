@@ -1,4 +1,5 @@
-"""The FMU files themselves: fmpy's validation, the model descriptions (the contract), the zip layout."""
+"""The FMU files themselves: the model descriptions (the contract), the zip layout (fmpy's validation
+and fmutool on the multi-platform files and the SSP's: test_fmutool.py)."""
 
 import math
 import struct
@@ -7,7 +8,6 @@ from pathlib import Path
 
 import pytest
 from fmpy import read_model_description
-from fmpy.validation import validate_fmu
 
 from fmu_helpers import MODELS, REPO_ROOT
 
@@ -68,11 +68,6 @@ EXPECTED = {
         **TIME,
     },
 }
-
-def test_validate_fmu_reports_no_problem(any_fmu):
-    problems = validate_fmu(any_fmu.path)
-    assert problems == [], f"{any_fmu.name}: fmpy found problems:\n" + "\n".join(problems)
-
 
 def test_model_description_variables(any_fmu):
     md = any_fmu.md

@@ -3,9 +3,10 @@
 (a) tests/windows/fmi_master.c, one C master built twice (mingw-w64 for win64, gcc for linux64),
     runs example 4, figure 8 (fmi2Discard) and a hostile subset on the DLL under wine and on the
     .so natively: the outputs (every double as its 64 bits) must be equal.
+    Also a sweep of 25 start angles over the whole circle.
 (b) The project's own master cross-compiled as pendulum-fmu.exe runs every .fmu and the .ssp
-    under wine: its CSVs must equal the linux64 master's (times, rows and exit status exactly;
-    values to a few ulp, since the C runtimes' sin/cos may differ in the last bit).
+    under wine: its CSVs and exit status must equal the linux64 master's, bit for bit (the
+    physics' sin/cos/pow/hypot are the libm crate's on both platforms, src/physics/math.rs).
 
 Wine 8.0 lacks bcryptprimitives.dll (Windows 10+ has it; Rust's std imports ProcessPrng from it):
 a test-only shim (tests/windows/bcryptprimitives_shim.c) is put beside the test executables, never
@@ -20,7 +21,6 @@ import subprocess
 import zipfile
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from fmu_helpers import MODELS, REPO_ROOT
@@ -143,6 +143,10 @@ def test_c_master_gets_the_same_bits_from_win64_under_wine_as_from_linux64(
     assert lines["example4"].startswith("status=0 steps=1000 ")
     # Figure 8: the pendulum falls, the FMU answers fmi2Discard (2) and reports itself terminated.
     assert re.match(r"status=2 steps=\d+ terminated=1 ", lines["figure8"]), lines["figure8"]
+    # The sweep of start angles: some balanced, some fallen, every one bit-identical (above).
+    sweep = [v for k, v in lines.items() if k.startswith("sweep")]
+    assert len(sweep) == 25
+    assert any(v.startswith("status=0 ") for v in sweep) and any(v.startswith("status=2 ") for v in sweep), sweep
     hostile = dict(line.split(" ", 1)[1].split("=") for line in linux.splitlines() if line.startswith("hostile"))
     assert hostile.pop("null_guid_instantiate") == "NULL"
     assert hostile.pop("messages_logged") == "yes"
@@ -173,30 +177,11 @@ def test_simulate_exe_under_wine_writes_the_csv_of_the_linux64_master(case, wind
     assert windows.returncode == linux.returncode, windows.stderr
     assert linux.returncode == (1 if case == "figure8" else 0), linux.stderr
     assert len(linux_csv.read_text().splitlines()) > 100
-    assert_equal_to_a_few_ulp(windows_csv, linux_csv, diverged=case == "figure8")
+    # Bit for bit, figure 8's diverged last row (|theta| ~ 1e152) included: the physics' sin/cos
+    # are the libm crate's on both platforms (src/physics/math.rs), not the C runtimes'.
+    assert windows_csv.read_text() == linux_csv.read_text()
 
 
-# The DLL takes sin, cos, exp, pow and _hypot from the C runtime (msvcrt.dll; under wine, wine's),
-# the .so from glibc: their last bits can differ (one value of InvertedPendulumLqr's 11 000 by one
-# ulp, seen with wine 8.0). Everything else must match exactly: same header, rows, times and
-# exit status, and values within ULPS units in the last place. Figure 8's last row is the last
-# finite state of a diverged motion (|theta| ~ 1e152): the sine of such an angle is different in
-# every C runtime (argument reduction), so that row is only checked to be finite.
-ULPS = 4
-
-
-def assert_equal_to_a_few_ulp(windows_csv, linux_csv, diverged):
-    windows_lines, linux_lines = windows_csv.read_text().splitlines(), linux_csv.read_text().splitlines()
-    assert windows_lines[0] == linux_lines[0] and len(windows_lines) == len(linux_lines)
-    ours = np.loadtxt(windows_csv, delimiter=",", skiprows=1, ndmin=2)
-    theirs = np.loadtxt(linux_csv, delimiter=",", skiprows=1, ndmin=2)
-    assert np.array_equal(ours[:, 0], theirs[:, 0]), "the time columns differ"
-    if diverged:
-        assert np.all(np.isfinite(ours[-1])) and np.all(np.isfinite(theirs[-1]))
-        ours, theirs = ours[:-1], theirs[:-1]
-    spacing = np.spacing(np.maximum(np.abs(ours), np.abs(theirs)))
-    ulps = np.abs(ours - theirs) / spacing
-    assert np.all(ulps <= ULPS), f"{np.count_nonzero(ulps > ULPS)} values differ by more than {ULPS} ulp"
 
 
 def test_a_panic_inside_the_win64_dll_is_caught_under_wine(unpacked_closed_loop, windows_bin, wine, tmp_path):
@@ -230,3 +215,18 @@ def test_a_win64_only_export_is_refused_by_the_linux_master_naming_the_platforms
     assert run.returncode == 1
     assert ("has no binary for this platform (linux64): binaries/linux64/LqrController.so is missing "
             "(platforms in the FMU: win64)") in run.stderr, run.stderr
+
+
+def test_a_linux64_only_export_is_refused_by_the_win64_master_under_wine_naming_the_platforms_it_has(
+        windows_bin, wine, tmp_path):
+    assert NATIVE_MASTER.is_file(), f"{NATIVE_MASTER} is missing: cargo build --release"
+    export = subprocess.run([NATIVE_MASTER, "export", "--out", tmp_path], capture_output=True, text=True,
+                            timeout=1800)
+    assert export.returncode == 0, export.stderr
+    with zipfile.ZipFile(tmp_path / "LqrController.fmu") as z:
+        assert not [n for n in z.namelist() if n.startswith("binaries/win64")]
+    run = wine(windows_bin / "pendulum-fmu.exe", "simulate", windows_path(tmp_path / "LqrController.fmu"),
+               check=False)
+    assert run.returncode == 1, run.stdout + run.stderr
+    assert ("has no binary for this platform (win64): binaries/win64/LqrController.dll is missing "
+            "(platforms in the FMU: linux64)") in run.stderr, run.stderr

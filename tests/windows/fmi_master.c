@@ -144,6 +144,17 @@ static void run(const char *label, double x, double x_dot, double theta, int ste
     api.free_instance(c);
 }
 
+/* A sweep of start angles over the whole circle, 10 s each: balanced or fallen (fmi2Discard),
+ * through every range of sin and cos the motion reaches. */
+static void sweep(void) {
+    char label[32];
+    int k;
+    for (k = 0; k <= 24; k++) {
+        snprintf(label, sizeof label, "sweep%02d", k);
+        run(label, 0.5, -0.3, -3.1 + k * (6.2 / 24), 1000);
+    }
+}
+
 /* Calls no well-behaved importer makes; each must answer with a status, not a crash. */
 static void hostile(void) {
     const fmi2ValueReference unknown = 99999, x = 18, force = 16;
@@ -228,6 +239,7 @@ int main(int argc, char **argv) {
     }
     run("example4", -2.0, 2.0, 1.0, 1000);
     run("figure8", 0.0, 0.0, 1.5, 1000);
+    sweep();
     hostile();
     return 0;
 }
