@@ -7,7 +7,7 @@
 use super::Platform;
 
 /// Licence files of every FMU (the README lists what each one covers).
-const COMMON: [(&str, &str); 6] = [
+const COMMON: [(&str, &str); 7] = [
     ("MIT.txt", include_str!("../../licenses/MIT.txt")),
     (
         "Apache-2.0.txt",
@@ -26,6 +26,7 @@ const COMMON: [(&str, &str); 6] = [
         "ISC-libloading.txt",
         include_str!("../../licenses/ISC-libloading.txt"),
     ),
+    ("MIT-libm.txt", include_str!("../../licenses/MIT-libm.txt")),
 ];
 
 /// Licence files added when the FMU carries a linux64 binary.
