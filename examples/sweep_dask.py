@@ -26,6 +26,7 @@ import hashlib
 import json
 import math
 import os
+import struct
 import subprocess
 import sys
 import tempfile
@@ -178,6 +179,45 @@ def chunk_size(n_points, n_workers):
     return max(MIN_CHUNK, math.ceil(n_points / (4 * max(1, n_workers))))
 
 
+def glibc_needed(path):
+    """The newest `GLIBC_x.y` an x86-64 ELF binary needs (from its version needs,
+    .gnu.version_r), as (x, y); None for a file that is not a 64-bit ELF or needs no glibc."""
+    data = Path(path).read_bytes()
+    if data[:5] != b"\x7fELF\x02":
+        return None
+    section_offset, = struct.unpack_from("<Q", data, 0x28)
+    entry_size, count = struct.unpack_from("<HH", data, 0x3A)
+    # (type, offset, link, info) of every section header.
+    sections = [struct.unpack_from("<4xI16xQ8xII", data, section_offset + i * entry_size) for i in range(count)]
+    newest = None
+    for kind, offset, link, needs in sections:
+        if kind != 0x6FFFFFFE:  # SHT_GNU_verneed
+            continue
+        strings = sections[link][1]
+        for _ in range(needs):
+            versions, aux, following = struct.unpack_from("<2xH4xII", data, offset)
+            at = offset + aux
+            for _ in range(versions):
+                name_at, next_aux = struct.unpack_from("<8xII", data, at)
+                start = strings + name_at
+                name = data[start:data.index(b"\0", start)].decode()
+                numbers = name.removeprefix("GLIBC_").split(".")
+                if name.startswith("GLIBC_") and all(n.isdigit() for n in numbers):
+                    newest = max(newest or (0, 0), (int(numbers[0]), int(numbers[1]) if len(numbers) > 1 else 0))
+                at += next_aux
+            offset += following
+    return newest
+
+
+def warn_unless_portable(cli):
+    """Workers on an older Linux than the client cannot run a CLI built for the client's glibc."""
+    needed = glibc_needed(cli)
+    if needed and needed > (2, 17):
+        print(f"warning: {cli} needs glibc {needed[0]}.{needed[1]} or newer on every worker; for workers "
+              "with an older Linux, build the CLI for glibc 2.17 with `scripts/build-fmu-library.sh "
+              "linux64-cli` and pass the path it prints as --cli", file=sys.stderr)
+
+
 def payload_of(plan, engine, cli):
     """What a worker needs, as bytes: the FMU, and for the native engine our sweep binary."""
     fmu = Path(plan["fmu"])
@@ -290,6 +330,8 @@ def main(argv=None):
     if plan.get("system"):
         parser.exit(1, "error: this entry point runs sweeps of one FMU; the plant + controller system sweep "
                        "(preset sampled) runs with `pendulum-fmu sweep`\n")
+    if args.engine == "native":
+        warn_unless_portable(args.cli)
     client, cluster = start_client(args)
     try:
         rows = run_sweep(client, plan, args.engine, args.cli, args.chunk, 0 if args.scheduler else args.workers)

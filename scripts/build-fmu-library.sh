@@ -11,9 +11,10 @@
 #            gcc-mingw-w64-x86-64 as linker: install them first with
 #            scripts/install-win64-toolchain.sh (this script does not, it needs root).
 #
-# Usage: scripts/build-fmu-library.sh linux64|win64|win64-exe|win64-panic-probe
-# (win64-exe: the CLI as pendulum-fmu.exe; win64-panic-probe: a DLL with a test-only panic export;
-# both only for the tests under wine, never shipped)
+# Usage: scripts/build-fmu-library.sh linux64|linux64-cli|win64|win64-exe|win64-panic-probe
+# (linux64-cli: the CLI for glibc 2.17, for Dask workers; win64-exe: the CLI as pendulum-fmu.exe;
+# win64-panic-probe: a DLL with a test-only panic export; both only for the tests under wine,
+# never shipped)
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -49,13 +50,24 @@ install_zigbuild() {
     printf '%s\n' "$dir"
 }
 
-build_linux64() {
+zigbuild_217() {
     local tools
     tools=$(install_zigbuild)
-    say "building the linux64 FMU library for glibc 2.17 (cargo zigbuild)"
     (cd "$ROOT" && PATH="$tools/bin:$PATH" CARGO_ZIGBUILD_ZIG_PATH="$tools/ziglang/zig" \
-        cargo zigbuild --release --lib --target x86_64-unknown-linux-gnu.2.17 >&2)
+        cargo zigbuild --release --target x86_64-unknown-linux-gnu.2.17 "$@" >&2)
+}
+
+build_linux64() {
+    say "building the linux64 FMU library for glibc 2.17 (cargo zigbuild)"
+    zigbuild_217 --lib
     printf '%s\n' "$TARGET_DIR/x86_64-unknown-linux-gnu/release/libpendulum_fmu.so"
+}
+
+build_linux64_cli() {
+    # The CLI for glibc 2.17 too: what examples/sweep_dask.py ships to Dask workers on older Linux.
+    say "building the pendulum-fmu CLI for glibc 2.17 (cargo zigbuild)"
+    zigbuild_217 --bin pendulum-fmu
+    printf '%s\n' "$TARGET_DIR/x86_64-unknown-linux-gnu/release/pendulum-fmu"
 }
 
 win64_toolchain() {
@@ -115,8 +127,9 @@ build_win64_exe() {
 
 case "${1:-}" in
     linux64) build_linux64 ;;
+    linux64-cli) build_linux64_cli ;;
     win64) build_win64 ;;
     win64-exe) build_win64_exe ;;
     win64-panic-probe) build_win64_panic_probe ;;
-    *) fail "usage: $0 linux64|win64|win64-exe|win64-panic-probe" ;;
+    *) fail "usage: $0 linux64|linux64-cli|win64|win64-exe|win64-panic-probe" ;;
 esac

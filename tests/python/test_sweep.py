@@ -92,6 +92,35 @@ def test_rust_fmpy_and_dask_classify_a_grid_identically(tmp_path):
     assert read(out) == (axes, rust)
 
 
+def newest_glibc_by_objdump(binary):
+    dump = subprocess.run(["objdump", "-p", str(binary)], check=True, capture_output=True, text=True).stdout
+    references = dump.split("Version References:", 1)[1]
+    return max(tuple(int(p) for p in v.split(".")[:2]) for v in re.findall(r"GLIBC_([0-9.]+)", references))
+
+
+def test_dask_workers_can_get_a_cli_for_glibc_2_17_and_a_newer_one_is_named(tmp_path):
+    build = subprocess.run(["bash", str(ROOT / "scripts" / "build-fmu-library.sh"), "linux64-cli"],
+                           capture_output=True, text=True, timeout=1800)
+    assert build.returncode == 0, build.stderr
+    portable = Path(build.stdout.strip().splitlines()[-1])
+    assert newest_glibc_by_objdump(portable) <= (2, 17)
+    module = load_dask_script()
+    for binary in (portable, CLI):
+        assert module.glibc_needed(binary) == newest_glibc_by_objdump(binary), binary
+    axes, rust = sweep(tmp_path, "--preset", "roa", "--grid", "3")
+    for binary, name in ((portable, "portable.csv"), (CLI, "native.csv")):
+        out = tmp_path / name
+        run = subprocess.run([sys.executable, str(DASK_SCRIPT), "--cli", str(binary), "--preset", "roa", "--grid", "3",
+                              "--workers", "1", "--output", str(out)], capture_output=True, text=True, cwd=ROOT,
+                             timeout=300)
+        assert run.returncode == 0, run.stdout + run.stderr
+        assert out.read_text() == (tmp_path / "sweep.csv").read_text()
+        needed = newest_glibc_by_objdump(binary)
+        warned = f"warning: {binary} needs glibc {needed[0]}.{needed[1]} or newer on every worker" in run.stderr
+        assert warned == (needed > (2, 17)), run.stderr
+        assert ("linux64-cli" in run.stderr) == warned
+
+
 def test_example_4_is_balanced_and_figure_8_diverges(tmp_path):
     _, example4 = sweep(tmp_path, "--fmu", str(FMU), "--vary", "theta=1:1:1", "--set", "x=-2", "--set", "x_dot=2",
                         "--set", "theta_dot=0", name="example4.csv")
