@@ -80,7 +80,8 @@ fn row1_rk2_step(c: &mut Criterion<CpuTime>) {
         b: plant.cart_friction,
     };
 
-    // Both sides compute the same numbers (up to libm's sin/cos, the same glibc functions).
+    // Both sides compute the same numbers, up to the last bits of sin/cos (ours are the libm
+    // crate's, src/physics/math.rs; the C side's are glibc's).
     let mut w_rust = W0;
     // The closed loop's vector field exactly as the FMU builds it (src/models/closed_loop.rs).
     let closed_loop = || DrivenCartPole {
