@@ -17,6 +17,7 @@ pub mod models;
 pub mod package;
 pub mod physics;
 pub mod sweep;
+pub mod text;
 
 /// The models the exported FMI functions serve (the FMI layer asks for them by GUID); in the
 /// library's own tests, the test models too.

@@ -23,6 +23,7 @@ use super::instance::{allowed, Instance, Interface, SavedState};
 use super::logger::Logger;
 use super::types::*;
 use super::variables::VariableKind;
+use crate::text::Number;
 use std::cell::{Cell, RefCell};
 use std::collections::BTreeSet;
 use std::ffi::CStr;
@@ -273,7 +274,7 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     stopTime: fmi2Real,
 ) -> fmi2Status {
     with_instance(c, "fmi2SetupExperiment", |i| {
-        i.trace(|| format!("fmi2SetupExperiment(startTime = {startTime}, stopTimeDefined = {stopTimeDefined}, stopTime = {stopTime})"));
+        i.trace(|| format!("fmi2SetupExperiment(startTime = {}, stopTimeDefined = {stopTimeDefined}, stopTime = {})", Number(startTime), Number(stopTime)));
         // The tolerance is ignored: this FMU integrates with a fixed step.
         i.setup_experiment(
             startTime,
@@ -343,7 +344,14 @@ pub unsafe extern "C" fn fmi2GetReal(
         else {
             return null_argument(i, F, "vr or value");
         };
-        i.get_real(vrs, values)
+        let status = i.get_real(vrs, values);
+        i.trace(|| {
+            format!(
+                "{F}: {}",
+                i.assignments(vrs, values.iter().map(|x| Number(*x)))
+            )
+        });
+        status
     })
 }
 
@@ -365,7 +373,12 @@ pub unsafe extern "C" fn fmi2SetReal(
         else {
             return null_argument(i, F, "vr or value");
         };
-        i.trace(|| format!("{F}: {vrs:?} = {values:?}"));
+        i.trace(|| {
+            format!(
+                "{F}: {}",
+                i.assignments(vrs, values.iter().map(|x| Number(*x)))
+            )
+        });
         i.set_real(vrs, values)
     })
 }
@@ -391,7 +404,9 @@ unsafe fn get_discrete(
         let Some(values) = (unsafe { slice_mut(value, nvr) }) else {
             return null_argument(i, function, "value");
         };
-        i.get_discrete(function, kind, vrs, values)
+        let status = i.get_discrete(function, kind, vrs, values);
+        i.trace(|| format!("{function}: {}", i.assignments(vrs, values.iter())));
+        status
     })
 }
 
@@ -416,7 +431,7 @@ unsafe fn set_discrete(
         let Some(values) = (unsafe { slice(value, nvr) }) else {
             return null_argument(i, function, "value");
         };
-        i.trace(|| format!("{function}: {vrs:?} = {values:?}"));
+        i.trace(|| format!("{function}: {}", i.assignments(vrs, values)));
         i.set_discrete(function, kind, vrs, values)
     })
 }
@@ -538,7 +553,12 @@ pub unsafe extern "C" fn fmi2SetString(
                 None => return null_argument(i, F, "a value"),
             }
         }
-        i.trace(|| format!("{F}: {vrs:?} = {values:?}"));
+        i.trace(|| {
+            format!(
+                "{F}: {}",
+                i.assignments(vrs, values.iter().map(|s| format!("{s:?}")))
+            )
+        });
         i.set_string(vrs, &values)
     })
 }
@@ -829,7 +849,13 @@ pub unsafe extern "C" fn fmi2DoStep(
     _noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
 ) -> fmi2Status {
     with_instance(c, "fmi2DoStep", |i| {
-        i.trace(|| format!("fmi2DoStep(currentCommunicationPoint = {currentCommunicationPoint}, communicationStepSize = {communicationStepSize})"));
+        i.trace(|| {
+            format!(
+                "fmi2DoStep(currentCommunicationPoint = {}, communicationStepSize = {})",
+                Number(currentCommunicationPoint),
+                Number(communicationStepSize)
+            )
+        });
         i.do_step(currentCommunicationPoint, communicationStepSize)
     })
 }

@@ -11,6 +11,7 @@ use super::logger::{Logger, CATEGORY_CALLS};
 use super::model::{Clock, EventUpdate, Model, StepOutcome};
 use super::types::*;
 use super::variables::{Causality, Initial, ModelInfo, Variability, VariableInfo, VariableKind};
+use crate::text::Number;
 
 /// The states of the FMI 2.0 state machines (Co-Simulation and Model Exchange) that this FMU can
 /// be in (no asynchronous steps, so never Step In Progress or Step Canceled; nothing is fatal).
@@ -155,6 +156,7 @@ fn start_pair_conflicts(info: &ModelInfo, sets: &[(u32, f64)]) -> Vec<String> {
                 return None;
             }
             let (used, used_name) = if kp > kv { (start, name(p)) } else { (direct, name(v)) };
+            let (direct, start, used) = (Number(direct), Number(start), Number(used));
             Some(format!(
                 "{} = {direct} and {} = {start} were both set before initialization; {} = {used} is used ({used_name} was set last)",
                 name(v),
@@ -168,6 +170,7 @@ fn start_pair_conflicts(info: &ModelInfo, sets: &[(u32, f64)]) -> Vec<String> {
 /// Never report a non-finite value as OK: values set within range can still overflow what is
 /// computed from them (the energy of a state of 1e200).
 fn not_finite(name: &str, value: f64) -> String {
+    let value = Number(value);
     format!("{name} = {value}: the value computed from the current values is not finite (they are too large)")
 }
 
@@ -251,6 +254,23 @@ impl Instance {
         }
     }
 
+    /// `M (vr 0) = 0.5, m (vr 1) = 0.2`: the call trace's variables, each named beside its
+    /// value reference (a reference the model lacks says so).
+    pub fn assignments<T: std::fmt::Display>(
+        &self,
+        vrs: &[u32],
+        values: impl IntoIterator<Item = T>,
+    ) -> String {
+        vrs.iter()
+            .zip(values)
+            .map(|(vr, value)| match self.info.variable(*vr) {
+                Some(v) => format!("{} (vr {vr}) = {value}", v.name),
+                None => format!("unknown (vr {vr}) = {value}"),
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
     /// Refuses a call: logs why, enters the Error state, answers fmi2Error.
     pub fn fail(&mut self, function: &str, message: &str) -> fmi2Status {
         self.logger
@@ -305,14 +325,18 @@ impl Instance {
             if !start_time.is_finite() {
                 return Err(Refusal::new(
                     F,
-                    format!("startTime = {start_time} must be finite"),
+                    format!("startTime = {} must be finite", Number(start_time)),
                 ));
             }
             if let Some(stop) = stop_time {
                 if !stop.is_finite() || stop < start_time {
                     return Err(Refusal::new(
                         F,
-                        format!("stopTime = {stop} must be finite and >= startTime = {start_time}"),
+                        format!(
+                            "stopTime = {} must be finite and >= startTime = {}",
+                            Number(stop),
+                            Number(start_time)
+                        ),
                     ));
                 }
             }
@@ -391,7 +415,7 @@ impl Instance {
             None => Err(Refusal::new(
                 function,
                 format!(
-                    "unknown value reference {vr} (model {} has {}references 0..{})",
+                    "unknown value reference {vr} (model {} has {}references 0 to {})",
                     self.info.model_identifier,
                     if self.info.has_kind(VariableKind::Integer)
                         || self.info.has_kind(VariableKind::Boolean)
@@ -400,7 +424,7 @@ impl Instance {
                     } else {
                         "Real "
                     },
-                    self.info.variables.len()
+                    self.info.variables.len().saturating_sub(1)
                 ),
             )),
         }
@@ -684,18 +708,18 @@ impl Instance {
             let t = current_communication_point;
             if !t.is_finite() || (t - i.time).abs() > time_tolerance(i.time) {
                 return Err(Refusal::new(F, format!(
-                        "currentCommunicationPoint = {t} differs from the instance's time {}",
-                        i.time
+                        "currentCommunicationPoint = {} differs from the instance's time {}",
+                        Number(t), Number(i.time)
                     ),
                 ));
             }
             if !(step.is_finite() && step > 0.0) {
-                return Err(Refusal::new(F, format!("communicationStepSize = {step} must be > 0 and finite"),
+                return Err(Refusal::new(F, format!("communicationStepSize = {} must be > 0 and finite", Number(step)),
                 ));
             }
             if let Some(stop) = i.stop_time {
                 if t + step > stop + time_tolerance(stop) {
-                    return Err(Refusal::new(F, format!("a step to t = {} goes past the stop time {stop}", t + step),
+                    return Err(Refusal::new(F, format!("a step to t = {} goes past the stop time {}", Number(t + step), Number(stop)),
                     ));
                 }
             }
@@ -722,7 +746,7 @@ impl Instance {
                     i.state = State::StepFailed;
                     i.logger.log(
                         fmi2Discard,
-                        &format!("{F}: {reason}; the outputs hold the last finite state, at t = {last_successful_time}; the simulation cannot continue"),
+                        &format!("{F}: {reason}; the outputs hold the last finite state, at t = {}; the simulation cannot continue", Number(last_successful_time)),
                     );
                     Ok(fmi2Discard)
                 }
@@ -819,7 +843,7 @@ impl Instance {
             if !time.is_finite() {
                 return Err(Refusal::new(
                     F,
-                    format!("time = {time} refused: it must be finite"),
+                    format!("time = {} refused: it must be finite", Number(time)),
                 ));
             }
             i.time = time;

@@ -21,6 +21,7 @@ use crate::physics::cartpole::CartPole;
 use crate::physics::cartpole::State;
 use crate::physics::lqr::{design_gain_schedule, GainSchedule, LqrDesign};
 use crate::physics::rk2::{rk2_midpoint_step, VectorField};
+use crate::text::Number;
 
 /// The model of this identifier, if the library has it.
 pub fn find(model_identifier: &str) -> Option<&'static ModelFactory> {
@@ -71,7 +72,9 @@ pub fn substep_count(step: f64, h: f64) -> Result<usize, String> {
     let ratio = step / h;
     if !(ratio.is_finite() && ratio <= MAX_SUBSTEPS_PER_STEP) {
         return Err(format!(
-            "communicationStepSize / h = {step} / {h} would take more than {MAX_SUBSTEPS_PER_STEP:e} RK2 substeps; use a larger h or a smaller step"
+            "communicationStepSize / h = {} / {} would take more than {MAX_SUBSTEPS_PER_STEP:e} RK2 substeps; use a larger h or a smaller step",
+            Number(step),
+            Number(h)
         ));
     }
     Ok((crate::physics::ceil(ratio * (1.0 - 1e-9)) as usize).max(1))
@@ -120,7 +123,9 @@ impl LargeSubstepWarning {
         }
         self.warned = true;
         Some(format!(
-            "h = {h} is larger than the communication step {step}: the step is integrated in one RK2 substep of {step} (h is cut to the step; this warning is given once)"
+            "h = {} is larger than the communication step {step}: the step is integrated in one RK2 substep of {step} (h is cut to the step; this warning is given once)",
+            Number(h),
+            step = Number(step)
         ))
     }
 }
@@ -218,7 +223,9 @@ impl GainCache {
         }
         self.warned_beyond_horizon = true;
         Some(format!(
-            "t = {time:.6e} is beyond the end of the finite LQR horizon (t = {end:.6e}): the controller holds the terminal gain K(T) from now on"
+            "t = {} is beyond the end of the finite LQR horizon (t = {}): the controller holds the terminal gain K(T) from now on",
+            Number(time),
+            Number(end)
         ))
     }
 }

@@ -254,13 +254,18 @@ impl fmt::Display for ParameterError {
             write!(
                 f,
                 "invalid parameter {} = {}: the rule is that {} is finite",
-                self.parameter, self.value, self.parameter
+                self.parameter,
+                crate::text::Number(self.value),
+                self.parameter
             )
         } else {
             write!(
                 f,
                 "invalid parameter {} = {}: the rule is {} {}",
-                self.parameter, self.value, self.parameter, self.rule
+                self.parameter,
+                crate::text::Number(self.value),
+                self.parameter,
+                self.rule
             )
         }
     }
