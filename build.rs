@@ -24,6 +24,11 @@ struct Variable {
     start_text: Option<String>,
     /// The `nominal` attribute (FMI 2.0: 1 when absent).
     nominal: Option<f64>,
+    /// The `min` and `max` attributes (FMI: inclusive bounds).
+    min: Option<f64>,
+    max: Option<f64>,
+    /// Whether `min` itself is refused too (named in the vendor annotation `ExclusiveMin`).
+    exclusive_min: bool,
     /// The Rust identifier of the name (`der(x)` becomes `der_x`).
     ident: String,
     /// The 1-based index of the state this variable is the derivative of.
@@ -37,6 +42,10 @@ struct Description {
     default_start: f64,
     default_stop: f64,
     default_step: f64,
+    /// `DefaultExperiment`'s `tolerance`, if given.
+    default_tolerance: Option<f64>,
+    /// The variables whose `min` is exclusive (`VendorAnnotations/Tool/ExclusiveMin`).
+    exclusive_min: Vec<String>,
     structure_indices: Vec<usize>,
     model_exchange: bool,
     /// `numberOfEventIndicators`.
@@ -97,6 +106,7 @@ struct ModelSet {
 
 /// One generated module per model of `set`.
 fn emit_models(code: &mut String, out_dir: &Path, set: &ModelSet, models: &[String]) {
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut modules = std::collections::HashSet::new();
     for model in models {
         let source_path = set.descriptions.join(format!("{model}.xml"));
@@ -114,8 +124,12 @@ fn emit_models(code: &mut String, out_dir: &Path, set: &ModelSet, models: &[Stri
             "{}: the guid attribute must be the placeholder \"@GUID@\" (build.rs derives it)",
             source_path.display()
         );
-        let guid = guid_of(&source);
-        let packaged = source.replace("@GUID@", &guid);
+        // The shipped XML has no comments (they are notes for this repository's readers); the
+        // GUID hashes it before the placeholders are filled, so neither a comment nor the
+        // generation date changes it.
+        let template = strip_comments(&source);
+        let guid = guid_of(&template);
+        let packaged = fill_placeholders(&template, &guid, &generation_date_and_time(manifest));
         let description = parse(&source_path, &packaged);
         assert_eq!(
             description.model_identifier,
@@ -241,6 +255,100 @@ fn emit_registry(code: &mut String, name: &str, groups: &[(&str, &[String])]) {
     code.push_str("];\n\n");
 }
 
+/// The XML without its comments (`<!-- ... -->`); a line that held only a comment goes too.
+fn strip_comments(xml: &str) -> String {
+    let mut out = String::with_capacity(xml.len());
+    let mut rest = xml;
+    while let Some(start) = rest.find("<!--") {
+        let end = rest[start..]
+            .find("-->")
+            .map(|e| start + e + 3)
+            .expect("an XML comment without its end");
+        let (before, after) = (&rest[..start], &rest[end..]);
+        let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+        let alone = before[line_start..].trim().is_empty()
+            && after
+                .split('\n')
+                .next()
+                .is_some_and(|tail| tail.trim().is_empty());
+        if alone {
+            out.push_str(&before[..line_start]);
+            rest = after.split_once('\n').map_or("", |(_, next)| next);
+        } else {
+            out.push_str(before);
+            rest = after;
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
+/// The packaged XML: the GUID and the generation date filled into their placeholders.
+fn fill_placeholders(template: &str, guid: &str, date: &str) -> String {
+    template
+        .replace("@GUID@", guid)
+        .replace("@GENERATION_DATE_AND_TIME@", date)
+}
+
+/// `generationDateAndTime`, reproducible: the same sources give the same bytes. The time is
+/// `SOURCE_DATE_EPOCH` if set (the reproducible-builds convention), else the time of the commit
+/// checked out (`git log -1`), else, outside a git checkout (a source archive), 2000-01-01T00:00:00Z.
+fn generation_date_and_time(manifest: &Path) -> String {
+    println!("cargo:rerun-if-env-changed=SOURCE_DATE_EPOCH");
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .arg("-C")
+            .arg(manifest)
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    // A new commit changes the reflog of HEAD: the date is taken again.
+    if let Some(reflog) = git(&[
+        "rev-parse",
+        "--path-format=absolute",
+        "--git-path",
+        "logs/HEAD",
+    ]) {
+        if Path::new(&reflog).is_file() {
+            println!("cargo:rerun-if-changed={reflog}");
+        }
+    }
+    let epoch = std::env::var("SOURCE_DATE_EPOCH")
+        .ok()
+        .map(|s| {
+            s.trim()
+                .parse::<i64>()
+                .unwrap_or_else(|_| panic!("SOURCE_DATE_EPOCH = {s:?} is not a number of seconds"))
+        })
+        .or_else(|| git(&["log", "-1", "--format=%ct"]).and_then(|s| s.parse().ok()))
+        .unwrap_or(946_684_800);
+    utc_timestamp(epoch)
+}
+
+/// `YYYY-MM-DDThh:mm:ssZ` of seconds since 1970-01-01T00:00:00Z (the proleptic Gregorian
+/// calendar, by days since the epoch: H. Hinnant's `civil_from_days`).
+fn utc_timestamp(epoch: i64) -> String {
+    let (days, seconds) = (epoch.div_euclid(86_400), epoch.rem_euclid(86_400));
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        seconds / 3600,
+        seconds / 60 % 60,
+        seconds % 60
+    )
+}
+
 /// A GUID in the usual 8-4-4-4-12 form, from the SHA-256 of the description's source text.
 fn guid_of(source: &str) -> String {
     let digest = Sha256::digest(source.as_bytes());
@@ -273,6 +381,8 @@ fn parse(path: &Path, xml: &str) -> Description {
         default_start: 0.0,
         default_stop: 1.0,
         default_step: 1e-3,
+        default_tolerance: None,
+        exclusive_min: Vec::new(),
         structure_indices: Vec::new(),
         model_exchange: false,
         event_indicators: 0,
@@ -305,6 +415,14 @@ fn parse(path: &Path, xml: &str) -> Description {
                     description.default_start = number(attribute(&e, "startTime"), "startTime");
                     description.default_stop = number(attribute(&e, "stopTime"), "stopTime");
                     description.default_step = number(attribute(&e, "stepSize"), "stepSize");
+                    description.default_tolerance =
+                        attribute(&e, "tolerance").map(|t| number(Some(t), "tolerance"));
+                }
+                b"ExclusiveMin" => {
+                    let names = attribute(&e, "variables").expect("ExclusiveMin variables");
+                    description
+                        .exclusive_min
+                        .extend(names.split_whitespace().map(String::from));
                 }
                 b"ScalarVariable" => {
                     let name = attribute(&e, "name").expect("ScalarVariable name");
@@ -321,6 +439,9 @@ fn parse(path: &Path, xml: &str) -> Description {
                         start: None,
                         start_text: None,
                         nominal: None,
+                        min: None,
+                        max: None,
+                        exclusive_min: false,
                         ident: rust_identifier(&name),
                         derivative_of: None,
                         name,
@@ -334,6 +455,8 @@ fn parse(path: &Path, xml: &str) -> Description {
                     variable.unit = attribute(&e, "unit");
                     variable.start = attribute(&e, "start").map(|s| number(Some(s), "start"));
                     variable.nominal = attribute(&e, "nominal").map(|s| number(Some(s), "nominal"));
+                    variable.min = attribute(&e, "min").map(|s| number(Some(s), "min"));
+                    variable.max = attribute(&e, "max").map(|s| number(Some(s), "max"));
                     variable.derivative_of =
                         attribute(&e, "derivative").map(|s| number(Some(s), "derivative") as usize);
                 }
@@ -383,7 +506,22 @@ fn parse(path: &Path, xml: &str) -> Description {
             ),
         }
     }
+    mark_exclusive_minimums(path, &mut description);
     description
+}
+
+/// Marks the variables named by `ExclusiveMin`: each must exist and declare a `min`.
+fn mark_exclusive_minimums(path: &Path, d: &mut Description) {
+    for name in &d.exclusive_min {
+        let variable = d.variables.iter_mut().find(|v| &v.name == name);
+        match variable {
+            Some(v) if v.min.is_some() => v.exclusive_min = true,
+            _ => panic!(
+                "{}: ExclusiveMin names {name}, which is not a variable with a min",
+                path.display()
+            ),
+        }
+    }
 }
 
 /// The rules the code relies on: value references 0..n in order over variables of every type (so
@@ -633,7 +771,7 @@ fn emit_module(code: &mut String, d: &Description, guid: &str, xml_name: &str, f
     w(code, format!("    pub const GUID: &str = {guid:?};\n"));
     w(code, format!("    /// The model's own part of its documentation page (`{}.html`, its includes expanded).\n    pub const DOCUMENTATION_HTML: &str = {:?};\n", d.model_identifier, page_html(&files.documentation)));
     w(code, format!("    /// The `modelDescription.xml` packaged into the FMU (the source with its GUID filled in).\n    pub const MODEL_DESCRIPTION_XML: &str = include_str!(concat!(env!(\"OUT_DIR\"), \"/{xml_name}\"));\n"));
-    w(code, format!("    pub const DEFAULT_START_TIME: f64 = {:?};\n    pub const DEFAULT_STOP_TIME: f64 = {:?};\n    pub const DEFAULT_STEP_SIZE: f64 = {:?};\n", d.default_start, d.default_stop, d.default_step));
+    w(code, format!("    pub const DEFAULT_START_TIME: f64 = {:?};\n    pub const DEFAULT_STOP_TIME: f64 = {:?};\n    pub const DEFAULT_STEP_SIZE: f64 = {:?};\n    /// `DefaultExperiment`'s `tolerance` (for a variable-step importer, Model Exchange).\n    pub const DEFAULT_TOLERANCE: Option<f64> = {:?};\n", d.default_start, d.default_stop, d.default_step, d.default_tolerance));
     w(
         code,
         format!(
@@ -703,13 +841,13 @@ fn emit_module(code: &mut String, d: &Description, guid: &str, xml_name: &str, f
             None => "None".into(),
         };
         w(code, format!(
-            "        VariableInfo {{ name: {:?}, kind: VariableKind::{}, value_reference: {}, causality: Causality::{}, variability: Variability::{}, initial: {initial}, start: {start}, unit: {:?}, description: {:?} }},\n",
-            v.name, v.kind, v.value_reference, camel(&v.causality), camel(&v.variability), v.unit.as_deref().unwrap_or(""), v.description
+            "        VariableInfo {{ name: {:?}, kind: VariableKind::{}, value_reference: {}, causality: Causality::{}, variability: Variability::{}, initial: {initial}, start: {start}, unit: {:?}, description: {:?}, min: {:?}, max: {:?}, exclusive_min: {} }},\n",
+            v.name, v.kind, v.value_reference, camel(&v.causality), camel(&v.variability), v.unit.as_deref().unwrap_or(""), v.description, v.min, v.max, v.exclusive_min
         ));
     }
     w(code, "    ];\n\n".into());
 
-    w(code, "    pub static INFO: ModelInfo = ModelInfo { model_identifier: MODEL_IDENTIFIER, guid: GUID, model_description_xml: MODEL_DESCRIPTION_XML, variables: VARIABLES, log_categories: LOG_CATEGORIES, default_start_time: DEFAULT_START_TIME, default_stop_time: DEFAULT_STOP_TIME, default_step_size: DEFAULT_STEP_SIZE, documentation_html: DOCUMENTATION_HTML, model_exchange: MODEL_EXCHANGE, continuous_states: CONTINUOUS_STATES, derivatives: DERIVATIVES, nominals: NOMINALS, event_indicators: EVENT_INDICATORS, start_parameters: Values::START_PARAMETERS };\n\n".into());
+    w(code, "    pub static INFO: ModelInfo = ModelInfo { model_identifier: MODEL_IDENTIFIER, guid: GUID, model_description_xml: MODEL_DESCRIPTION_XML, variables: VARIABLES, log_categories: LOG_CATEGORIES, default_start_time: DEFAULT_START_TIME, default_stop_time: DEFAULT_STOP_TIME, default_step_size: DEFAULT_STEP_SIZE, default_tolerance: DEFAULT_TOLERANCE, documentation_html: DOCUMENTATION_HTML, model_exchange: MODEL_EXCHANGE, continuous_states: CONTINUOUS_STATES, derivatives: DERIVATIVES, nominals: NOMINALS, event_indicators: EVENT_INDICATORS, start_parameters: Values::START_PARAMETERS };\n\n".into());
 
     // The model's own values: every variable but the independent one (the FMI layer's time).
     let stored: Vec<&Variable> = d.variables.iter().filter(|v| !is_independent(v)).collect();

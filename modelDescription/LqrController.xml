@@ -1,6 +1,8 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- Source of truth for the LqrController FMU. build.rs derives the value references, the start
-     values and the GUID from this file: the guid placeholder is replaced by a hash of this file. -->
+     values and the GUID from this file. The packaged copy has no comments; its guid placeholder is
+     replaced by a hash of the comment-free text, and generationDateAndTime by the build's
+     reproducible time (SOURCE_DATE_EPOCH, else the commit's). -->
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="LqrController"
@@ -10,6 +12,7 @@
   version="0.1.0"
   license="MIT"
   generationTool="pendulum-fmu"
+  generationDateAndTime="@GENERATION_DATE_AND_TIME@"
   variableNamingConvention="flat"
   numberOfEventIndicators="0">
 
@@ -40,13 +43,13 @@
     <Unit name="kg"><BaseUnit kg="1"/></Unit>
     <Unit name="m"><BaseUnit m="1"/></Unit>
     <Unit name="s"><BaseUnit s="1"/></Unit>
-    <Unit name="rad"><BaseUnit rad="1"/></Unit>
+    <Unit name="rad"><BaseUnit rad="1"/><DisplayUnit name="deg" factor="57.29577951308232"/></Unit>
     <Unit name="N"><BaseUnit kg="1" m="1" s="-2"/></Unit>
     <Unit name="J"><BaseUnit kg="1" m="2" s="-2"/></Unit>
     <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
-    <Unit name="rad/s"><BaseUnit rad="1" s="-1"/></Unit>
+    <Unit name="rad/s"><BaseUnit rad="1" s="-1"/><DisplayUnit name="deg/s" factor="57.29577951308232"/></Unit>
     <Unit name="m/s2"><BaseUnit m="1" s="-2"/></Unit>
-    <Unit name="rad/s2"><BaseUnit rad="1" s="-2"/></Unit>
+    <Unit name="rad/s2"><BaseUnit rad="1" s="-2"/><DisplayUnit name="deg/s2" factor="57.29577951308232"/></Unit>
     <Unit name="kg.m2"><BaseUnit kg="1" m="2"/></Unit>
     <Unit name="N.s/m"><BaseUnit kg="1" s="-1"/></Unit>
     <Unit name="N.m.s/rad"><BaseUnit kg="1" m="2" s="-1" rad="-1"/></Unit>
@@ -63,28 +66,40 @@
     <Category name="logCalls" description="A trace of every FMI call (debug)"/>
   </LogCategories>
 
-  <DefaultExperiment startTime="0" stopTime="10" stepSize="0.01"/>
+  <!-- tolerance: what Model Exchange needs to agree with Co-Simulation (fixed-step RK2,
+       h = 0.001 s) on the default experiment; tests/python/test_model_description_metadata.py
+       measures it (fmpy's fallback without one, 1e-5, ends the plant's open-loop swing at
+       theta(10) = 0.400 against Co-Simulation's 0.275). -->
+  <DefaultExperiment startTime="0" stopTime="10" stepSize="0.01" tolerance="1e-8"/>
+
+  <!-- FMI's min is inclusive: min="0" admits 0. The parameters named here must be greater than
+       their min (M > 0): the FMU refuses the min itself too. -->
+  <VendorAnnotations>
+    <Tool name="pendulum-fmu">
+      <ExclusiveMin variables="M m l g r h_riccati"/>
+    </Tool>
+  </VendorAnnotations>
 
   <ModelVariables>
-    <!-- 1 --><ScalarVariable name="M" valueReference="0" causality="parameter" variability="fixed" initial="exact" description="Cart mass"><Real unit="kg" start="0.5"/></ScalarVariable>
-    <!-- 2 --><ScalarVariable name="m" valueReference="1" causality="parameter" variability="fixed" initial="exact" description="Pendulum mass"><Real unit="kg" start="0.2"/></ScalarVariable>
-    <!-- 3 --><ScalarVariable name="l" valueReference="2" causality="parameter" variability="fixed" initial="exact" description="Distance from the pivot to the pendulum's centre of mass"><Real unit="m" start="0.3"/></ScalarVariable>
-    <!-- 4 --><ScalarVariable name="I" valueReference="3" causality="parameter" variability="fixed" initial="exact" description="Moment of inertia of the pendulum about its centre of mass"><Real unit="kg.m2" start="0.006"/></ScalarVariable>
-    <!-- 5 --><ScalarVariable name="g" valueReference="4" causality="parameter" variability="fixed" initial="exact" description="Gravitational acceleration"><Real unit="m/s2" start="10"/></ScalarVariable>
-    <!-- 6 --><ScalarVariable name="c" valueReference="5" causality="parameter" variability="fixed" initial="exact" description="Rotational friction at the pivot"><Real unit="N.m.s/rad" start="0"/></ScalarVariable>
-    <!-- 7 --><ScalarVariable name="b" valueReference="6" causality="parameter" variability="fixed" initial="exact" description="Viscous friction of the cart"><Real unit="N.s/m" start="0"/></ScalarVariable>
-    <!-- 8 --><ScalarVariable name="q_x" valueReference="7" causality="parameter" variability="fixed" initial="exact" description="LQR state weight on x (diagonal of Q)"><Real start="1"/></ScalarVariable>
-    <!-- 9 --><ScalarVariable name="q_x_dot" valueReference="8" causality="parameter" variability="fixed" initial="exact" description="LQR state weight on x_dot (diagonal of Q)"><Real start="1"/></ScalarVariable>
-    <!-- 10 --><ScalarVariable name="q_theta" valueReference="9" causality="parameter" variability="fixed" initial="exact" description="LQR state weight on theta (diagonal of Q)"><Real start="1"/></ScalarVariable>
-    <!-- 11 --><ScalarVariable name="q_theta_dot" valueReference="10" causality="parameter" variability="fixed" initial="exact" description="LQR state weight on theta_dot (diagonal of Q)"><Real start="1"/></ScalarVariable>
-    <!-- 12 --><ScalarVariable name="r" valueReference="11" causality="parameter" variability="fixed" initial="exact" description="LQR input weight R"><Real start="1"/></ScalarVariable>
-    <!-- 13 --><ScalarVariable name="horizon" valueReference="12" causality="parameter" variability="fixed" initial="exact" description="0: infinite-horizon LQR (algebraic Riccati equation); > 0: the paper's finite horizon from the start time"><Real unit="s" start="0"/></ScalarVariable>
-    <!-- 14 --><ScalarVariable name="terminal_weight" valueReference="13" causality="parameter" variability="fixed" initial="exact" description="Finite horizon only: P(T) = terminal_weight * Q (0 is the paper's K(T) = 0)"><Real start="0"/></ScalarVariable>
-    <!-- 15 --><ScalarVariable name="h_riccati" valueReference="14" causality="parameter" variability="fixed" initial="exact" description="Finite horizon only: step of the backward RK2 Riccati sweep (sub-stepped automatically when too coarse)"><Real unit="s" start="0.001"/></ScalarVariable>
+    <!-- 1 --><ScalarVariable name="M" valueReference="0" causality="parameter" variability="fixed" initial="exact" description="Cart mass"><Real unit="kg" start="0.5" min="0"/></ScalarVariable>
+    <!-- 2 --><ScalarVariable name="m" valueReference="1" causality="parameter" variability="fixed" initial="exact" description="Pendulum mass"><Real unit="kg" start="0.2" min="0"/></ScalarVariable>
+    <!-- 3 --><ScalarVariable name="l" valueReference="2" causality="parameter" variability="fixed" initial="exact" description="Distance from the pivot to the pendulum's centre of mass"><Real unit="m" start="0.3" min="0"/></ScalarVariable>
+    <!-- 4 --><ScalarVariable name="I" valueReference="3" causality="parameter" variability="fixed" initial="exact" description="Moment of inertia of the pendulum about its centre of mass"><Real unit="kg.m2" start="0.006" min="0"/></ScalarVariable>
+    <!-- 5 --><ScalarVariable name="g" valueReference="4" causality="parameter" variability="fixed" initial="exact" description="Gravitational acceleration"><Real unit="m/s2" start="10" min="0"/></ScalarVariable>
+    <!-- 6 --><ScalarVariable name="c" valueReference="5" causality="parameter" variability="fixed" initial="exact" description="Rotational friction at the pivot"><Real unit="N.m.s/rad" start="0" min="0"/></ScalarVariable>
+    <!-- 7 --><ScalarVariable name="b" valueReference="6" causality="parameter" variability="fixed" initial="exact" description="Viscous friction of the cart"><Real unit="N.s/m" start="0" min="0"/></ScalarVariable>
+    <!-- 8 --><ScalarVariable name="q_x" valueReference="7" causality="parameter" variability="fixed" initial="exact" description="LQR state weight on x (diagonal of Q)"><Real start="1" min="0"/></ScalarVariable>
+    <!-- 9 --><ScalarVariable name="q_x_dot" valueReference="8" causality="parameter" variability="fixed" initial="exact" description="LQR state weight on x_dot (diagonal of Q)"><Real start="1" min="0"/></ScalarVariable>
+    <!-- 10 --><ScalarVariable name="q_theta" valueReference="9" causality="parameter" variability="fixed" initial="exact" description="LQR state weight on theta (diagonal of Q)"><Real start="1" min="0"/></ScalarVariable>
+    <!-- 11 --><ScalarVariable name="q_theta_dot" valueReference="10" causality="parameter" variability="fixed" initial="exact" description="LQR state weight on theta_dot (diagonal of Q)"><Real start="1" min="0"/></ScalarVariable>
+    <!-- 12 --><ScalarVariable name="r" valueReference="11" causality="parameter" variability="fixed" initial="exact" description="LQR input weight R"><Real start="1" min="0"/></ScalarVariable>
+    <!-- 13 --><ScalarVariable name="horizon" valueReference="12" causality="parameter" variability="fixed" initial="exact" description="0: infinite-horizon LQR (algebraic Riccati equation); > 0: the paper's finite horizon from the start time"><Real unit="s" start="0" min="0"/></ScalarVariable>
+    <!-- 14 --><ScalarVariable name="terminal_weight" valueReference="13" causality="parameter" variability="fixed" initial="exact" description="Finite horizon only: P(T) = terminal_weight * Q (0 is the paper's K(T) = 0)"><Real start="0" min="0"/></ScalarVariable>
+    <!-- 15 --><ScalarVariable name="h_riccati" valueReference="14" causality="parameter" variability="fixed" initial="exact" description="Finite horizon only: step of the backward RK2 Riccati sweep (sub-stepped automatically when too coarse)"><Real unit="s" start="0.001" min="0"/></ScalarVariable>
     <!-- 16 --><ScalarVariable name="x" valueReference="15" causality="input" variability="continuous" description="Measured cart position"><Real unit="m" start="0"/></ScalarVariable>
     <!-- 17 --><ScalarVariable name="x_dot" valueReference="16" causality="input" variability="continuous" description="Measured cart velocity"><Real unit="m/s" start="0"/></ScalarVariable>
-    <!-- 18 --><ScalarVariable name="theta" valueReference="17" causality="input" variability="continuous" description="Measured pendulum angle from upright"><Real unit="rad" start="0"/></ScalarVariable>
-    <!-- 19 --><ScalarVariable name="theta_dot" valueReference="18" causality="input" variability="continuous" description="Measured pendulum angular velocity"><Real unit="rad/s" start="0"/></ScalarVariable>
+    <!-- 18 --><ScalarVariable name="theta" valueReference="17" causality="input" variability="continuous" description="Measured pendulum angle from upright"><Real unit="rad" start="0" displayUnit="deg"/></ScalarVariable>
+    <!-- 19 --><ScalarVariable name="theta_dot" valueReference="18" causality="input" variability="continuous" description="Measured pendulum angular velocity"><Real unit="rad/s" start="0" displayUnit="deg/s"/></ScalarVariable>
     <!-- 20 --><ScalarVariable name="x_ref" valueReference="19" causality="input" variability="continuous" description="Cart position reference"><Real unit="m" start="0"/></ScalarVariable>
     <!-- 21 --><ScalarVariable name="F" valueReference="20" causality="output" variability="continuous" initial="calculated" description="Control force -K(t) (w - w_ref); after fmi2DoStep(t, H): the value at t + H for the held inputs"><Real unit="N"/></ScalarVariable>
     <!-- 22 --><ScalarVariable name="K_x" valueReference="21" causality="output" variability="continuous" initial="calculated" description="Current LQR gain on x (F = -K (w - w_ref))"><Real unit="N/m"/></ScalarVariable>

@@ -133,7 +133,19 @@ fn the_model_exchange_call_sequence_gives_the_model_md_derivatives() {
         unsafe { (me.get_nominals)(fmu.c, nominals.as_mut_ptr(), 4) },
         fmi2OK
     );
-    assert_eq!(nominals, [1.0; 4]);
+    // The states' declared nominals (1 where none is declared, FMI 2.0).
+    let declared: Vec<f64> = ["x", "x_dot", "theta", "theta_dot"]
+        .iter()
+        .map(|name| {
+            let v = Model::InvertedPendulum
+                .variables()
+                .into_iter()
+                .find(|v| v.name == *name);
+            v.and_then(|v| v.nominal).unwrap_or(1.0)
+        })
+        .collect();
+    assert_eq!(nominals.to_vec(), declared);
+    assert_eq!(nominals, [1.0, 1.0, 1.0, 10.0]);
     to_continuous_time(&fmu);
     let mut x = [0.0; 4];
     // SAFETY: four writable values.

@@ -10,11 +10,6 @@ use std::path::{Path, PathBuf};
 pub const START_TIME: f64 = 0.0;
 pub const STOP_TIME: f64 = 10.0;
 pub const STEP_SIZE: f64 = 0.01;
-/// The tolerance a variable-step importer (Model Exchange) should use: our Co-Simulation
-/// reference is fixed-step RK2 (h = 0.001 s), and the plant's open-loop swing through the upright
-/// position is sensitive enough that fmpy's CVode at 1e-4 leaves the cross-check band (x_dot),
-/// while 1e-6 stays inside it.
-pub const REL_TOL: f64 = 1e-6;
 
 /// One FMU's cross-check case.
 pub struct Case {
@@ -84,13 +79,15 @@ pub fn cases() -> Vec<Case> {
 }
 
 /// The `_ref.opt` text.
-pub fn ref_opt() -> String {
+/// `RelTol` is the model's `DefaultExperiment` tolerance, what a variable-step importer (Model
+/// Exchange) needs to agree with our fixed-step Co-Simulation reference.
+pub fn ref_opt(tolerance: f64) -> String {
     format!(
         "StartTime, {}\nStopTime, {}\nStepSize, {}\nRelTol, {}\n",
         float(START_TIME),
         float(STOP_TIME),
         float(STEP_SIZE),
-        float(REL_TOL)
+        float(tolerance)
     )
 }
 
@@ -156,7 +153,14 @@ pub fn write_case(case: &Case, dir: &Path) -> Result<Vec<PathBuf>, String> {
         &csv_text(&names, &rows),
         &mut written,
     )?;
-    write(format!("{}_ref.opt", case.model), &ref_opt(), &mut written)?;
+    let tolerance = crate::models::find(case.model)
+        .and_then(|f| f.info.default_tolerance)
+        .ok_or_else(|| format!("{}: no DefaultExperiment tolerance", case.model))?;
+    write(
+        format!("{}_ref.opt", case.model),
+        &ref_opt(tolerance),
+        &mut written,
+    )?;
     Ok(written)
 }
 
@@ -176,8 +180,8 @@ mod tests {
     #[test]
     fn opt_and_csv_follow_the_rules() {
         assert_eq!(
-            ref_opt(),
-            "StartTime, 0.0\nStopTime, 10.0\nStepSize, 0.01\nRelTol, 1e-6\n"
+            ref_opt(1e-8),
+            "StartTime, 0.0\nStopTime, 10.0\nStepSize, 0.01\nRelTol, 1e-8\n"
         );
         let text = csv_text(&["a", "b"], &[vec![0.0, 1.0, -2.5], vec![0.1, 1e-7, 3.0]]);
         assert_eq!(text, "\"time\",\"a\",\"b\"\n0.0,1.0,-2.5\n0.1,1e-7,3.0\n");

@@ -75,6 +75,33 @@ pub struct VariableInfo {
     pub start: Option<f64>,
     pub unit: &'static str,
     pub description: &'static str,
+    /// The declared `min` and `max` (FMI: inclusive; both are enforced).
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+    /// Whether the FMU refuses `min` itself too (a strict bound such as `M > 0`: FMI's `min` is
+    /// inclusive, so the model description says so in its vendor annotation `ExclusiveMin`).
+    pub exclusive_min: bool,
+}
+
+impl VariableInfo {
+    /// The rule its declared bounds make, as a person writes it: `M > 0`, `I >= 0`,
+    /// `0 <= s <= 1`; `None` without bounds.
+    pub fn bounds_rule(&self) -> Option<String> {
+        use crate::text::Number;
+        let lower = self.min.map(|min| {
+            let op = if self.exclusive_min { "<" } else { "<=" };
+            (Number(min), op)
+        });
+        Some(match (lower, self.max) {
+            (Some((min, op)), Some(max)) => format!("{min} {op} {} <= {}", self.name, Number(max)),
+            (Some((min, op)), None) => {
+                let op = if op == "<" { ">" } else { ">=" };
+                format!("{} {op} {min}", self.name)
+            }
+            (None, Some(max)) => format!("{} <= {}", self.name, Number(max)),
+            (None, None) => return None,
+        })
+    }
 }
 
 /// Everything the FMI layer and the packager need to know about one FMU.
@@ -90,6 +117,8 @@ pub struct ModelInfo {
     pub default_start_time: f64,
     pub default_stop_time: f64,
     pub default_step_size: f64,
+    /// `DefaultExperiment`'s `tolerance`: what a variable-step importer (Model Exchange) needs.
+    pub default_tolerance: Option<f64>,
     /// The model's own part of its `documentation/index.html` (HTML, from
     /// `modelDescription/<Model>.html`).
     pub documentation_html: &'static str,

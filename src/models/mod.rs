@@ -408,15 +408,17 @@ mod tests {
     }
 
     /// The shipped descriptions are a contract (names, value references, defaults): the GUID is a
-    /// hash of the source, so these pin the XML of each FMU byte for byte.
+    /// hash of the shipped XML before its GUID and date are filled in (comments stripped), so these
+    /// pin it byte for byte. Changed deliberately by issue 15 (bounds, display units, nominals,
+    /// tolerance, generationDateAndTime): FMU states saved by an older build are refused.
     #[test]
     fn the_shipped_model_descriptions_are_unchanged() {
         for (model, guid) in [
-            ("InvertedPendulum", "{f40f863b-7d72-01c6-1a82-f5604161e9e3}"),
-            ("LqrController", "{4e6e68aa-8e7d-0b7e-e39c-5a772e60f02a}"),
+            ("InvertedPendulum", "{e6a8eb6c-dcb7-b7b6-67f6-8a91c9ee5215}"),
+            ("LqrController", "{7963fe3e-c2b4-5613-a4bf-5735911e8432}"),
             (
                 "InvertedPendulumLqr",
-                "{ca3dca2c-0e43-6def-264b-db61508b888d}",
+                "{9b79862e-67dc-89f2-64b2-8073a301ea74}",
             ),
         ] {
             assert_eq!(find(model).map(|f| f.info.guid), Some(guid), "{model}");

@@ -612,6 +612,9 @@ pub struct XmlVariable {
     pub variability: String,
     pub initial: Option<String>,
     pub start: Option<f64>,
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+    pub nominal: Option<f64>,
 }
 
 /// The value of `name="..."` inside one tag's text (attribute names are matched whole).
@@ -664,11 +667,32 @@ pub fn xml_variables(xml: &str) -> Vec<XmlVariable> {
             causality: attribute(head, "causality").unwrap_or_else(|| "local".into()),
             variability: attribute(head, "variability").unwrap_or_else(|| "continuous".into()),
             initial: attribute(head, "initial"),
-            start: attribute(real[0], "start").map(|s| s.parse().expect("start is a number")),
+            start: number(real[0], "start"),
+            min: number(real[0], "min"),
+            max: number(real[0], "max"),
+            nominal: number(real[0], "nominal"),
         });
         rest = &rest[block_end..];
     }
     out
+}
+
+fn number(tag: &str, name: &str) -> Option<f64> {
+    attribute(tag, name).map(|s| s.parse().unwrap_or_else(|_| panic!("{name} = {s:?}")))
+}
+
+/// The variables whose `min` the FMU refuses too (the vendor annotation `ExclusiveMin`).
+pub fn xml_exclusive_min(xml: &str) -> Vec<String> {
+    tags(xml, "ExclusiveMin")
+        .iter()
+        .flat_map(|t| {
+            let names = attribute(t, "variables").expect("ExclusiveMin variables");
+            names
+                .split_whitespace()
+                .map(String::from)
+                .collect::<Vec<_>>()
+        })
+        .collect()
 }
 
 pub fn xml_log_categories(xml: &str) -> Vec<String> {
