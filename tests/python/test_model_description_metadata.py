@@ -88,7 +88,9 @@ def test_angles_display_in_degrees(any_fmu):
 def test_the_state_nominals_agree_with_fmi2GetNominalsOfContinuousStates(any_fmu):
     states = [d.variable.derivative for d in any_fmu.md.derivatives]
     if not states:
-        return  # the controller has no continuous state
+        # The controller has no continuous state: nothing declares a nominal for one.
+        assert not [v.name for v in any_fmu.md.modelVariables if v.nominal is not None]
+        return
     declared = [float(s.nominal) if s.nominal is not None else 1.0 for s in states]
     assert any(s.nominal is not None for s in states), "no state declares its nominal"
     with Instance(any_fmu, model_exchange=True) as fmu:
