@@ -5,18 +5,14 @@
 //! - [`physics`]: the equations of motion, RK2, the Riccati equation and the LQR gain (pure maths);
 //! - [`models`]: one small file per FMU, a handful of hooks over the physics and the variables that
 //!   `build.rs` generates from `modelDescription/*.xml`;
-//! - [`fmi2`]: the FMI 2.0 C ABI, the state machine and the logger, knowing no pendulum;
-//! - [`package`]: writes the `.fmu` archives (used by the CLI);
-//! - [`figures`]: the paper's figures, the co-simulation error study and the FMI cross-check
-//!   files, computed by running the exported FMUs through [`master`] (used by the CLI).
+//! - [`fmi2`]: the FMI 2.0 C ABI, the state machine and the logger, knowing no pendulum.
+//!
+//! The tools (packaging, the co-simulation master, figures, sweeps and the CLI) are the crate
+//! `pendulum-fmu-tools` in `tools/`: they depend on this crate, never the other way round.
 
-pub mod figures;
 pub mod fmi2;
-pub mod master;
 pub mod models;
-pub mod package;
 pub mod physics;
-pub mod sweep;
 
 /// The models the exported FMI functions serve (the FMI layer asks for them by GUID); in the
 /// library's own tests, the test models too.

@@ -1,12 +1,12 @@
 //! The pendulum-fmu command line: `export` writes the FMUs, `simulate` runs FMUs (ours or any
-//! FMI 2.0 Co-Simulation FMU) with the master of `pendulum_fmu::master`, `figures` regenerates
-//! the paper's figures and the co-simulation error study (`pendulum_fmu::figures`).
+//! FMI 2.0 Co-Simulation FMU) with the master of `pendulum_fmu_tools::master`, `figures` regenerates
+//! the paper's figures and the co-simulation error study (`pendulum_fmu_tools::figures`).
 
 use clap::{Parser, Subcommand};
-use pendulum_fmu::figures;
-use pendulum_fmu::master::{self, Component, Connection, InputTable, Options, System};
 use pendulum_fmu::models::{documentation, REGISTRY};
-use pendulum_fmu::package;
+use pendulum_fmu_tools::figures;
+use pendulum_fmu_tools::master::{self, Component, Connection, InputTable, Options, System};
+use pendulum_fmu_tools::package;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -118,7 +118,7 @@ enum Command {
     /// Run many simulations over a grid (or a random sample) of start values and parameters and
     /// classify each run: balanced, fell, diverged, refused. Writes one CSV row per run and an SVG
     /// map.
-    Sweep(pendulum_fmu::sweep::cli::SweepArgs),
+    Sweep(pendulum_fmu_tools::sweep::cli::SweepArgs),
 }
 
 fn export(out: PathBuf, platforms: Vec<String>, library: Option<PathBuf>) -> Result<(), String> {
@@ -198,7 +198,7 @@ fn platform_binaries(
 /// Runs scripts/build-fmu-library.sh of the source tree this executable was built from; its
 /// progress goes to stderr, the library's path is the last line of its stdout.
 fn build_library(platform: package::Platform) -> Result<PathBuf, String> {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/build-fmu-library.sh");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/build-fmu-library.sh");
     if !script.is_file() {
         return Err(format!(
             "cannot build the {} library: {} is missing (export builds from the source tree it was compiled in; pass --library PATH for linux64)",
@@ -466,7 +466,7 @@ fn main() -> ExitCode {
             fmu_dir,
             connect,
         }),
-        Command::Sweep(args) => pendulum_fmu::sweep::cli::run(args),
+        Command::Sweep(args) => pendulum_fmu_tools::sweep::cli::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

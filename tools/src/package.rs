@@ -6,7 +6,7 @@
 pub mod elf;
 pub mod licenses;
 
-use crate::fmi2::ModelInfo;
+use pendulum_fmu::fmi2::ModelInfo;
 use std::fs::File;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};

@@ -4,7 +4,7 @@
 //! is not "%s". It checks that the master resolves only what it needs, records Integer/Boolean
 //! outputs, applies Integer/Boolean inputs, and turns fmi2Error and fmi2Fatal into clear errors.
 
-use pendulum_fmu::master::{self, InputTable, Options};
+use pendulum_fmu_tools::master::{self, InputTable, Options};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;

@@ -1,16 +1,17 @@
-//! The co-simulation master (`pendulum_fmu::master`, the `simulate` command) on our three FMUs,
+//! The co-simulation master (`pendulum_fmu_tools::master`, the `simulate` command) on our three FMUs,
 //! packaged here from the freshly built cdylib, checked against independent references: the
 //! reference plant of tests/common (docs/model.md's equations and RK2, not src/physics), the FMU's own
 //! documented behaviour, and the CLI's exit status and messages on the error paths.
 
+#[path = "../../tests/common/mod.rs"]
 mod common;
 
 use common::{Plant, PAPER};
-use pendulum_fmu::master::{
+use pendulum_fmu::models::{documentation, REGISTRY};
+use pendulum_fmu_tools::master::{
     self, Component, Connection, Failure, InputTable, Options, System, Table,
 };
-use pendulum_fmu::models::{documentation, REGISTRY};
-use pendulum_fmu::package;
+use pendulum_fmu_tools::package;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;

@@ -1,9 +1,10 @@
 //! `package::elf::version_needs` (what `export` checks before it ships a linux64 binary) against
 //! binutils' reading of the same file (`objdump -p`, "Version References").
 
+#[path = "../../tests/common/mod.rs"]
 mod common;
 
-use pendulum_fmu::package::elf;
+use pendulum_fmu_tools::package::elf;
 use std::process::Command;
 
 fn objdump_version_references(path: &std::path::Path) -> Vec<String> {

@@ -8,23 +8,23 @@ use super::Platform;
 
 /// Licence files of every FMU (the README lists what each one covers).
 const COMMON: [(&str, &str); 6] = [
-    ("MIT.txt", include_str!("../../licenses/MIT.txt")),
+    ("MIT.txt", include_str!("../../../licenses/MIT.txt")),
     (
         "Apache-2.0.txt",
-        include_str!("../../licenses/Apache-2.0.txt"),
+        include_str!("../../../licenses/Apache-2.0.txt"),
     ),
-    ("MIT-zip.txt", include_str!("../../licenses/MIT-zip.txt")),
+    ("MIT-zip.txt", include_str!("../../../licenses/MIT-zip.txt")),
     (
         "MIT-quick-xml.txt",
-        include_str!("../../licenses/MIT-quick-xml.txt"),
+        include_str!("../../../licenses/MIT-quick-xml.txt"),
     ),
     (
         "MIT-simd-adler32.txt",
-        include_str!("../../licenses/MIT-simd-adler32.txt"),
+        include_str!("../../../licenses/MIT-simd-adler32.txt"),
     ),
     (
         "ISC-libloading.txt",
-        include_str!("../../licenses/ISC-libloading.txt"),
+        include_str!("../../../licenses/ISC-libloading.txt"),
     ),
 ];
 
@@ -32,26 +32,26 @@ const COMMON: [(&str, &str); 6] = [
 const LINUX64: [(&str, &str); 2] = [
     (
         "LLVM-exception.txt",
-        include_str!("../../licenses/LLVM-exception.txt"),
+        include_str!("../../../licenses/LLVM-exception.txt"),
     ),
-    ("MIT-zig.txt", include_str!("../../licenses/MIT-zig.txt")),
+    ("MIT-zig.txt", include_str!("../../../licenses/MIT-zig.txt")),
 ];
 
 /// Licence files added when the FMU carries a win64 binary.
 const WIN64: [(&str, &str); 2] = [
     (
         "mingw-w64-runtime.txt",
-        include_str!("../../licenses/mingw-w64-runtime.txt"),
+        include_str!("../../../licenses/mingw-w64-runtime.txt"),
     ),
     (
         "GCC-exception-3.1.txt",
-        include_str!("../../licenses/GCC-exception-3.1.txt"),
+        include_str!("../../../licenses/GCC-exception-3.1.txt"),
     ),
 ];
 
-const README: &str = include_str!("../../licenses/README.txt");
-const README_LINUX64: &str = include_str!("../../licenses/README-linux64.txt");
-const README_WIN64: &str = include_str!("../../licenses/README-win64.txt");
+const README: &str = include_str!("../../../licenses/README.txt");
+const README_LINUX64: &str = include_str!("../../../licenses/README-linux64.txt");
+const README_WIN64: &str = include_str!("../../../licenses/README-win64.txt");
 
 /// `(file name, text)` of `documentation/licenses/` for an FMU carrying `platforms`.
 pub fn files(platforms: &[Platform]) -> Vec<(String, String)> {

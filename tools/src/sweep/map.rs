@@ -41,7 +41,7 @@ pub fn axis_label(name: &str) -> String {
     }
     let local = name.rsplit('.').next().unwrap_or(name);
     let variable = |n: &str| {
-        crate::models::REGISTRY
+        pendulum_fmu::models::REGISTRY
             .iter()
             .find_map(|f| f.info.variable_by_name(n))
     };
