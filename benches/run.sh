@@ -60,7 +60,7 @@ fi
 
 echo "==== Rust benches (criterion)"
 PYTHONHOME="$PYHOME" PENDULUM_LIBPYTHON="$LIBPYTHON" PENDULUM_PYFMU_DIR="$PYFMU/unpacked" \
-    cargo bench --bench step --bench init --bench scale --bench pyfmu -- "${BENCH_ARGS[@]}"
+    cargo bench -p pendulum-fmu --bench step --bench init --bench scale --bench pyfmu -- "${BENCH_ARGS[@]}"
 
 echo "==== Python benches"
 "$PY" benches/python/bench.py "$OUR_FMU" "$PY_FMU" target/bench-results/python.json "${PY_ARGS[@]}"

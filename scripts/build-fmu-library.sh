@@ -54,7 +54,7 @@ build_linux64() {
     tools=$(install_zigbuild)
     say "building the linux64 FMU library for glibc 2.17 (cargo zigbuild)"
     (cd "$ROOT" && PATH="$tools/bin:$PATH" CARGO_ZIGBUILD_ZIG_PATH="$tools/ziglang/zig" \
-        cargo zigbuild --release --lib --target x86_64-unknown-linux-gnu.2.17 >&2)
+        cargo zigbuild --release -p pendulum-fmu --lib --target x86_64-unknown-linux-gnu.2.17 >&2)
     printf '%s\n' "$TARGET_DIR/x86_64-unknown-linux-gnu/release/libpendulum_fmu.so"
 }
 
@@ -71,7 +71,7 @@ win64_toolchain() {
 }
 
 cargo_win64() {
-    # $@: what to build (--lib or --bin NAME); prints the target folder of the build.
+    # $@: what to build (-p PACKAGE --lib or --bin NAME); prints the target folder of the build.
     local tc bin version
     tc=$(win64_toolchain)
     bin="$tc/root/usr/bin"
@@ -94,7 +94,7 @@ cargo_win64() {
 # arguments would not stop the script, and a stale binary would be printed as if just built.
 build_win64() {
     local dir
-    dir=$(cargo_win64 --lib)
+    dir=$(cargo_win64 -p pendulum-fmu --lib)
     printf '%s\n' "$dir/pendulum_fmu.dll"
 }
 
@@ -102,14 +102,14 @@ build_win64_panic_probe() {
     # Not shipped: the DLL with the test-only export pendulumTestPanic (cargo feature panic-probe),
     # in a target folder of its own so that the shipped DLL is never rebuilt with it.
     local dir
-    dir=$(WIN64_TARGET_SUFFIX=-panic-probe cargo_win64 --lib --features panic-probe)
+    dir=$(WIN64_TARGET_SUFFIX=-panic-probe cargo_win64 -p pendulum-fmu --lib --features panic-probe)
     printf '%s\n' "$dir/pendulum_fmu.dll"
 }
 
 build_win64_exe() {
     # Not shipped: the simulate master for Windows, which tests/python/test_win64.py runs under wine.
     local dir
-    dir=$(cargo_win64 --bin pendulum-fmu)
+    dir=$(cargo_win64 -p pendulum-fmu-tools --bin pendulum-fmu)
     printf '%s\n' "$dir/pendulum-fmu.exe"
 }
 

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Mutation testing with cargo-mutants (issue 16): every mutant of the chosen code must be caught by
-# the Rust suite (`cargo test --release --lib --tests`, doctests and benches left out), or be listed
-# as equivalent in README.md's testing section with the reason. Slow on 2 cores (a build and the
+# the Rust suite (`cargo test --release --lib --tests`, doctests and benches left out; the whole
+# workspace's tests: a mutant of the FMU runtime may be caught by a test of the tools in tools/tests),
+# or be listed as equivalent in README.md's testing section with the reason. Slow on 2 cores (a build and the
 # suite per mutant), so it is not part of .ci/run: run it for the files a change touches.
 #
 #   tests/mutants.sh src/physics/mod.rs src/physics/rk2.rs    # every mutant of these files
@@ -35,5 +36,5 @@ while (($#)); do
     shift
 done
 
-exec nice -n 10 cargo mutants --profile release --copy-target=true -j 1 --output . "${args[@]}" \
+exec nice -n 10 cargo mutants --profile release --copy-target=true -j 1 --test-workspace=true --output . "${args[@]}" \
     -- --lib --tests

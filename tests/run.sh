@@ -62,15 +62,16 @@ fi
 
 # ------------------------------------------------------------------ Rust
 banner "cargo fmt --check && cargo clippy -D warnings && cargo doc -D warnings"
-cargo fmt --check
-cargo clippy --release --all-targets -- -D warnings
+# The workspace: the FMU runtime (the root package) and the tools (tools/); fuzz/ is its own.
+cargo fmt --all --check
+cargo clippy --release --workspace --all-targets -- -D warnings
 # The test-only panic export (feature panic-probe, built for the tests under wine) is linted too.
-cargo clippy --release --lib --features panic-probe -- -D warnings
+cargo clippy --release -p pendulum-fmu --lib --features panic-probe -- -D warnings
 # Broken intra-doc links and the like (the library's docs are read with `cargo doc`).
-RUSTDOCFLAGS="-D warnings" cargo doc --release --no-deps --lib
+RUSTDOCFLAGS="-D warnings" cargo doc --release --no-deps --workspace --lib
 
-banner "cargo build --release --all-targets"
-cargo build --release --all-targets
+banner "cargo build --release --workspace --all-targets"
+cargo build --release --workspace --all-targets
 
 # ------------------------------------------------------------------ Platforms
 # win64: the cross toolchain (mingw-w64 + Debian's rustc-web, cached outside the clone) and wine
@@ -90,8 +91,8 @@ for description in modelDescription/*.xml; do
 done
 ls -l target/fmu
 
-banner "cargo test --release"
-cargo test --release
+banner "cargo test --release --workspace"
+cargo test --release --workspace
 
 # ------------------------------------------------------------------ Python / fmpy
 banner "pendulum-fmu.exe and the panic-probe DLL for the tests under wine (never shipped)"

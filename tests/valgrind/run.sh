@@ -6,7 +6,7 @@
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/../.."
 command -v valgrind >/dev/null || { echo "error: valgrind is required (apt-get install valgrind)" >&2; exit 1; }
-driver=$(cargo test --release --test memcheck_driver --no-run 2>&1 | sed -n 's/.*(\(target\/release\/deps\/memcheck_driver-[0-9a-f]*\)).*/\1/p' | tail -1)
+driver=$(cargo test --release -p pendulum-fmu --test memcheck_driver --no-run 2>&1 | sed -n 's/.*(\(target\/release\/deps\/memcheck_driver-[0-9a-f]*\)).*/\1/p' | tail -1)
 [[ -x "$driver" ]] || { echo "error: memcheck driver not found" >&2; exit 1; }
 echo "native driver: $driver"
 valgrind --error-exitcode=99 --leak-check=full --errors-for-leak-kinds=definite --show-leak-kinds=definite \
