@@ -7,6 +7,7 @@ use pendulum_fmu::models::{documentation, REGISTRY};
 use pendulum_fmu_tools::figures;
 use pendulum_fmu_tools::master::{self, Component, Connection, InputTable, Options, System};
 use pendulum_fmu_tools::package;
+use pendulum_fmu_tools::pendulum_system;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -137,7 +138,7 @@ fn export(out: PathBuf, platforms: Vec<String>, library: Option<PathBuf>) -> Res
             names(&carried)
         );
     }
-    let ssp = master::ssp::write_pendulum_lqr(&out)?;
+    let ssp = pendulum_system::write_ssp(&out)?;
     println!(
         "wrote {} (LqrController + InvertedPendulum, SSP 1.0)",
         ssp.display()
@@ -323,7 +324,7 @@ fn run_simulation(
             if !args.connect.is_empty() {
                 return Err("--system takes no --connect (its connections are built in)".into());
             }
-            master::simulate_system_to(&System::pendulum_lqr(&args.fmu_dir), options, sink)
+            master::simulate_system_to(&pendulum_system::pendulum_lqr(&args.fmu_dir), options, sink)
         }
         (Some(_), _) => Err("--system takes no FMU files".into()),
         (None, []) => Err("give an FMU file (or --system pendulum-lqr)".into()),

@@ -12,6 +12,7 @@ use pendulum_fmu_tools::master::{
     self, Component, Connection, Failure, InputTable, Options, System, Table,
 };
 use pendulum_fmu_tools::package;
+use pendulum_fmu_tools::pendulum_system;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
@@ -159,7 +160,7 @@ fn the_plant_alone_follows_the_reference_rk2() {
 fn the_system_gives_the_plant_the_controllers_force_held_over_each_step() {
     // Gauss-Seidel, controller first: over [t_i, t_i + H] the plant feels F = -K w(t_i), which
     // the controller reports at t_i + H.
-    let system = System::pendulum_lqr(fmu_dir());
+    let system = pendulum_system::pendulum_lqr(fmu_dir());
     let h = 0.02;
     let table = master::simulate_system(
         &system,
@@ -206,7 +207,7 @@ fn the_sampled_system_approaches_the_closed_loop_fmu_as_the_step_shrinks() {
     let mut errors = Vec::new();
     for h in [0.1, 0.01, 0.001] {
         let sys = master::simulate_system(
-            &System::pendulum_lqr(fmu_dir()),
+            &pendulum_system::pendulum_lqr(fmu_dir()),
             &options(2.0, h, &[("plant.theta", 0.5)]),
         )
         .unwrap_or_else(|f| panic!("{}", f.message));
@@ -272,7 +273,7 @@ fn a_user_system_with_explicit_connections_matches_the_built_in_one() {
     let o = |prefix: &str| options(1.0, 0.05, &[(&format!("{prefix}.theta") as &str, 0.2)]);
     let mine =
         master::simulate_system(&system, &o("p")).unwrap_or_else(|f| panic!("{}", f.message));
-    let built_in = master::simulate_system(&System::pendulum_lqr(fmu_dir()), &o("plant"))
+    let built_in = master::simulate_system(&pendulum_system::pendulum_lqr(fmu_dir()), &o("plant"))
         .unwrap_or_else(|f| panic!("{}", f.message));
     assert_eq!(mine.rows, built_in.rows);
     assert_eq!(mine.names[0], "c.F");
@@ -280,7 +281,7 @@ fn a_user_system_with_explicit_connections_matches_the_built_in_one() {
 
 #[test]
 fn bad_systems_are_refused_with_a_reason() {
-    let mut system = System::pendulum_lqr(fmu_dir());
+    let mut system = pendulum_system::pendulum_lqr(fmu_dir());
     system
         .connections
         .push(Connection::parse("plant.E=controller.x_ref").expect("connection"));
@@ -293,7 +294,7 @@ fn bad_systems_are_refused_with_a_reason() {
         "{}",
         err.message
     );
-    let mut system = System::pendulum_lqr(fmu_dir());
+    let mut system = pendulum_system::pendulum_lqr(fmu_dir());
     system
         .connections
         .push(Connection::parse("controller.F=plant.x").expect("connection"));
@@ -308,7 +309,7 @@ fn bad_systems_are_refused_with_a_reason() {
 fn a_connection_from_anything_but_an_output_is_refused() {
     // controller.x is an input, controller.q_x a parameter: neither carries a value to feed on.
     for (source, causality) in [("controller.x", "input"), ("controller.q_x", "parameter")] {
-        let mut system = System::pendulum_lqr(fmu_dir());
+        let mut system = pendulum_system::pendulum_lqr(fmu_dir());
         system.connections.retain(|c| c.to.1 != "F");
         system
             .connections
@@ -444,7 +445,7 @@ fn cli_runs_the_built_in_system() {
     ]);
     assert!(ok, "{stderr}");
     let table = master::simulate_system(
-        &System::pendulum_lqr(fmu_dir()),
+        &pendulum_system::pendulum_lqr(fmu_dir()),
         &options(1.0, 0.05, &[("plant.theta", 0.2)]),
     )
     .unwrap_or_else(|f| panic!("{}", f.message));
@@ -780,7 +781,7 @@ fn cli_figure_8_ends_at_the_last_successful_time_with_an_error() {
 
 fn ssp() -> &'static Path {
     static SSP: OnceLock<PathBuf> = OnceLock::new();
-    SSP.get_or_init(|| master::ssp::write_pendulum_lqr(fmu_dir()).expect("write the SSP"))
+    SSP.get_or_init(|| pendulum_system::write_ssp(fmu_dir()).expect("write the SSP"))
 }
 
 const EXAMPLE_4: [(&str, f64); 3] = [
@@ -794,7 +795,7 @@ fn the_ssp_runs_as_the_built_in_system_from_example_4() {
     let from_ssp = master::ssp::simulate_ssp(ssp(), &options(3.0, 0.01, &[]))
         .unwrap_or_else(|f| panic!("{}", f.message));
     let built_in = master::simulate_system(
-        &System::pendulum_lqr(fmu_dir()),
+        &pendulum_system::pendulum_lqr(fmu_dir()),
         &options(3.0, 0.01, &EXAMPLE_4),
     )
     .unwrap_or_else(|f| panic!("{}", f.message));
@@ -839,7 +840,7 @@ fn the_ssp_holds_both_fmus_and_start_values_on_the_command_line_win() {
     let overridden = master::ssp::simulate_ssp(ssp(), &options(0.5, 0.05, &[("plant.theta", 0.2)]))
         .unwrap_or_else(|f| panic!("{}", f.message));
     let reference = master::simulate_system(
-        &System::pendulum_lqr(fmu_dir()),
+        &pendulum_system::pendulum_lqr(fmu_dir()),
         &options(
             0.5,
             0.05,

@@ -12,7 +12,8 @@ pub mod cross_check;
 pub mod readme;
 pub mod svg;
 
-use crate::master::{self, Options, System, Table};
+use crate::master::{self, Options, Table};
+use crate::pendulum_system;
 use std::path::{Path, PathBuf};
 use svg::{Panel, Series};
 
@@ -268,7 +269,7 @@ pub struct CosimComparison {
 }
 
 /// Example 4 (Q = I, R = 1, 0 to 10 s): `InvertedPendulumLqr` (control law at every RK2 stage,
-/// h = 0.001) against `controller` + `plant` (`System::pendulum_lqr`: controller stepped first,
+/// h = 0.001) against `controller` + `plant` (`pendulum_system::pendulum_lqr`: controller stepped first,
 /// the force held over each communication step) at each step of [`COSIM_STEPS`]. The errors are
 /// taken at the co-simulation's communication points, where the closed loop's value is its
 /// sample on the 0.001 s grid. `F` is the force applied over the step ending at the point.
@@ -285,7 +286,7 @@ pub fn cosim_comparison(fmu_dir: &Path) -> Result<CosimComparison, String> {
         col(&reference, "theta"),
         col(&reference, "F"),
     );
-    let system = System::pendulum_lqr(fmu_dir);
+    let system = pendulum_system::pendulum_lqr(fmu_dir);
     let mut rows = Vec::new();
     for &step in &COSIM_STEPS {
         let qualified: Vec<(String, f64)> = EXAMPLE4

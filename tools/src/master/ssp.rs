@@ -1,6 +1,6 @@
-//! SSP 1.0 (System Structure and Parameterization): writing `InvertedPendulumLqr.ssp` (the plant
-//! and the controller FMUs under `resources/`, their connections and the paper's parameters in
-//! `SystemStructure.ssd`) and reading an `.ssp` into a [`System`] the master runs.
+//! SSP 1.0 (System Structure and Parameterization): writing an `.ssp` (the FMUs under
+//! `resources/`, their connections and parameters in `SystemStructure.ssd`) and reading one into a
+//! [`System`] the master runs.
 //!
 //! What the reader supports: one top-level system of FMU components (`source` inside the archive),
 //! connections between them, inline parameter bindings (`ssv:ParameterSet` with Real, Integer,
@@ -25,13 +25,10 @@ use std::path::{Path, PathBuf};
 use zip::write::SimpleFileOptions;
 use zip::{CompressionMethod, ZipWriter};
 
-/// The file name of the SSP the export writes.
-pub const PENDULUM_LQR_SSP: &str = "InvertedPendulumLqr.ssp";
-
 /// One FMU component of an SSD to write.
 pub struct SspComponent {
     pub name: String,
-    /// The FMU's path inside the archive, e.g. `resources/LqrController.fmu`.
+    /// The FMU's path inside the archive, e.g. `resources/Controller.fmu`.
     pub source: String,
     /// `(connector name, kind ("input"/"output"), type)`.
     pub connectors: Vec<(String, &'static str, VarType)>,
@@ -156,74 +153,43 @@ pub fn read_model_description(fmu: &Path) -> Result<ModelDescription, String> {
     ModelDescription::parse(&xml).map_err(|e| format!("{shown}: {e}"))
 }
 
-/// Writes `<fmu_dir>/InvertedPendulumLqr.ssp` from the FMUs in `fmu_dir`: components `controller`
-/// (LqrController.fmu, first: the Gauss–Seidel order) and `plant` (InvertedPendulum.fmu), wired as
-/// [`System::pendulum_lqr`]; every parameter at its default (the paper's values) and the plant's
-/// initial state (its parameters `x_start`, ..., `theta_dot_start`) at InvertedPendulumLqr's
-/// defaults (the paper's example 4), so the SSP reproduces the closed-loop FMU's default run with
-/// a sampled controller.
-pub fn write_pendulum_lqr(fmu_dir: &Path) -> Result<PathBuf, String> {
-    let controller = read_model_description(&fmu_dir.join("LqrController.fmu"))?;
-    let plant = read_model_description(&fmu_dir.join("InvertedPendulum.fmu"))?;
-    let closed = read_model_description(&fmu_dir.join("InvertedPendulumLqr.fmu"))?;
-    let connectors = |md: &ModelDescription| {
-        md.variables
+impl SspComponent {
+    /// The component `name` of the FMU at `source` inside the archive, described by `md`: its
+    /// inputs and outputs as connectors, every parameter at its start value.
+    pub fn at_defaults(name: &str, source: &str, md: &ModelDescription) -> SspComponent {
+        let connectors = md
+            .variables
             .iter()
             .filter_map(|v| match v.causality.as_str() {
                 "input" => Some((v.name.clone(), "input", v.var_type)),
                 "output" => Some((v.name.clone(), "output", v.var_type)),
                 _ => None,
             })
-            .collect::<Vec<_>>()
-    };
-    let parameters = |md: &ModelDescription| {
-        md.variables
+            .collect();
+        let parameters = md
+            .variables
             .iter()
             .filter(|v| v.causality == "parameter")
             .filter_map(|v| v.start.clone().map(|s| (v.name.clone(), v.var_type, s)))
-            .collect::<Vec<_>>()
-    };
-    // The initial state through the start parameters (`theta_start` sets `theta`): importers
-    // such as libcosim apply SSP bindings to parameters and inputs only, not to outputs.
-    let mut plant_parameters = parameters(&plant);
-    for name in ["x", "x_dot", "theta", "theta_dot"] {
-        let start = closed
-            .variable(name)
-            .and_then(|v| v.start.clone())
-            .ok_or_else(|| format!("InvertedPendulumLqr has no start value for {name}"))?;
-        let parameter = format!("{name}_start");
-        let bound = plant_parameters
-            .iter_mut()
-            .find(|(p, _, _)| *p == parameter)
-            .ok_or_else(|| format!("InvertedPendulum has no parameter {parameter}"))?;
-        bound.2 = start;
+            .collect();
+        SspComponent {
+            name: name.into(),
+            source: source.into(),
+            connectors,
+            parameters,
+        }
     }
-    let components = [
-        SspComponent {
-            name: "controller".into(),
-            source: "resources/LqrController.fmu".into(),
-            connectors: connectors(&controller),
-            parameters: parameters(&controller),
-        },
-        SspComponent {
-            name: "plant".into(),
-            source: "resources/InvertedPendulum.fmu".into(),
-            connectors: connectors(&plant),
-            parameters: plant_parameters,
-        },
-    ];
-    let connections = System::pendulum_lqr(fmu_dir).connections;
-    let de = closed.default_experiment;
-    let xml = ssd_xml(
-        "InvertedPendulumLqr",
-        &components,
-        &connections,
-        de.start_time.unwrap_or(0.0),
-        de.stop_time.unwrap_or(10.0),
-    );
-    let path = fmu_dir.join(PENDULUM_LQR_SSP);
+}
+
+/// Writes the SSP archive `path`: `SystemStructure.ssd` (the text `ssd`, see [`ssd_xml`]) and
+/// each `(name inside the archive, file)` of `resources`, stored as it is.
+pub fn write_archive(
+    path: &Path,
+    ssd: &str,
+    resources: &[(String, PathBuf)],
+) -> Result<(), String> {
     let io = |e: std::io::Error| format!("cannot write {}: {e}", path.display());
-    let mut zip = ZipWriter::new(File::create(&path).map_err(io)?);
+    let mut zip = ZipWriter::new(File::create(path).map_err(io)?);
     let deflated = SimpleFileOptions::default()
         .compression_method(CompressionMethod::Deflated)
         .large_file(false)
@@ -231,16 +197,16 @@ pub fn write_pendulum_lqr(fmu_dir: &Path) -> Result<PathBuf, String> {
     let stored = deflated.compression_method(CompressionMethod::Stored);
     zip.start_file("SystemStructure.ssd", deflated)
         .map_err(|e| e.to_string())?;
-    zip.write_all(xml.as_bytes()).map_err(io)?;
-    for fmu in ["LqrController.fmu", "InvertedPendulum.fmu"] {
-        let bytes = std::fs::read(fmu_dir.join(fmu))
-            .map_err(|e| format!("cannot read {}: {e}", fmu_dir.join(fmu).display()))?;
-        zip.start_file(format!("resources/{fmu}"), stored)
+    zip.write_all(ssd.as_bytes()).map_err(io)?;
+    for (name, file) in resources {
+        let bytes =
+            std::fs::read(file).map_err(|e| format!("cannot read {}: {e}", file.display()))?;
+        zip.start_file(name.as_str(), stored)
             .map_err(|e| e.to_string())?;
         zip.write_all(&bytes).map_err(io)?;
     }
     zip.finish().map_err(|e| e.to_string())?;
-    Ok(path)
+    Ok(())
 }
 
 // ---------------------------------------------------------------------------------------------

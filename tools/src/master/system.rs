@@ -4,8 +4,8 @@
 //! are listed (Gauss–Seidel); just before an instance steps, its inputs are set: from the input
 //! table at `t`, and from the current outputs of the instances connected to it, so an instance
 //! listed earlier hands its output at `t + H` to one listed later, and one listed later hands its
-//! output at `t`. For the plant + LQR controller this means: list the controller first, and the
-//! plant gets the controller's force held over the step (zero-order hold, no delay).
+//! output at `t`. For a plant and its sampled controller this means: list the controller first, and
+//! the plant gets the controller's output held over the step (zero-order hold, no delay).
 //!
 //! The time grid is `t_n = start + n H` (computed, not accumulated), the last step shortened to
 //! end at the stop time when the FMUs accept variable steps, as `fmpy.simulate_fmu` does, so the
@@ -59,37 +59,6 @@ impl Connection {
 pub struct System {
     pub components: Vec<Component>,
     pub connections: Vec<Connection>,
-}
-
-impl System {
-    /// The plant + controller of this project, from the FMUs in `fmu_dir`: instances `controller`
-    /// (LqrController.fmu, stepped first) and `plant` (InvertedPendulum.fmu), the plant's state
-    /// `x, x_dot, theta, theta_dot` wired to the controller's inputs of the same names and the
-    /// controller's `F` to the plant's `F`.
-    pub fn pendulum_lqr(fmu_dir: &std::path::Path) -> System {
-        let c = |from: (&str, &str), to: (&str, &str)| Connection {
-            from: (from.0.into(), from.1.into()),
-            to: (to.0.into(), to.1.into()),
-        };
-        let mut connections: Vec<Connection> = ["x", "x_dot", "theta", "theta_dot"]
-            .iter()
-            .map(|v| c(("plant", v), ("controller", v)))
-            .collect();
-        connections.push(c(("controller", "F"), ("plant", "F")));
-        System {
-            components: vec![
-                Component {
-                    name: "controller".into(),
-                    path: fmu_dir.join("LqrController.fmu"),
-                },
-                Component {
-                    name: "plant".into(),
-                    path: fmu_dir.join("InvertedPendulum.fmu"),
-                },
-            ],
-            connections,
-        }
-    }
 }
 
 /// What to run: times, start values, inputs, recorded variables.

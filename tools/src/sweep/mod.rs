@@ -11,7 +11,8 @@ pub mod cli;
 pub mod map;
 pub mod readme;
 
-use crate::master::{simulate_loaded, Connection, Fmu, Options, System};
+use crate::master::{simulate_loaded, Connection, Fmu, Options};
+use crate::pendulum_system;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -301,7 +302,7 @@ pub fn load(spec: &Spec) -> Result<Loaded, String> {
         return Err("a sweep needs at least one axis (--vary NAME=LO:HI:N or --preset)".into());
     }
     let (fmus, connections) = if spec.system {
-        let system = System::pendulum_lqr(&spec.fmu);
+        let system = pendulum_system::pendulum_lqr(&spec.fmu);
         let loaded = system
             .components
             .iter()
