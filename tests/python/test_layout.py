@@ -1,0 +1,80 @@
+"""The layout shows the architecture (README, "Architecture"): the FMU runtime (the root package)
+depends on its maths and nothing else, the tools (tools/) depend on it and never the other way
+round, and the co-simulation master (tools/src/master/) runs any FMU: it names none of ours."""
+
+import json
+import re
+import subprocess
+import xml.etree.ElementTree as ET
+
+from fmu_helpers import REPO_ROOT
+
+
+def workspace_packages():
+    """{package name: package} of `cargo metadata` for the workspace (read from the manifests)."""
+    run = subprocess.run(["cargo", "metadata", "--format-version", "1", "--no-deps", "--offline"],
+                         cwd=REPO_ROOT, capture_output=True, text=True, check=True)
+    return {p["name"]: p for p in json.loads(run.stdout)["packages"]}
+
+
+def dependencies(package, kind=None):
+    """The names of `package`'s dependencies of this kind (None: the normal ones)."""
+    return {d["name"] for d in package["dependencies"] if d["kind"] == kind}
+
+
+def test_the_workspace_is_the_fmu_runtime_and_the_tools():
+    packages = workspace_packages()
+    assert sorted(packages) == ["pendulum-fmu", "pendulum-fmu-tools"]
+    assert packages["pendulum-fmu"]["manifest_path"] == str(REPO_ROOT / "Cargo.toml")
+    assert packages["pendulum-fmu-tools"]["manifest_path"] == str(REPO_ROOT / "tools" / "Cargo.toml")
+
+
+def test_the_fmu_runtime_depends_on_its_maths_only():
+    runtime = workspace_packages()["pendulum-fmu"]
+    assert dependencies(runtime) == {"nalgebra"}
+    kinds = {target["name"]: target["crate_types"] for target in runtime["targets"]
+             if "lib" in target["kind"] or "cdylib" in target["kind"]}
+    assert kinds == {"pendulum_fmu": ["cdylib", "rlib"]}
+    # No binary in the runtime: the CLI is a tool.
+    assert not [t for t in runtime["targets"] if "bin" in t["kind"]]
+
+
+def test_the_tools_depend_on_the_runtime_and_build_the_cli():
+    tools = workspace_packages()["pendulum-fmu-tools"]
+    assert "pendulum-fmu" in dependencies(tools)
+    bins = {t["name"]: t["src_path"] for t in tools["targets"] if "bin" in t["kind"]}
+    assert bins == {"pendulum-fmu": str(REPO_ROOT / "tools" / "src" / "main.rs")}
+
+
+def pendulum_words():
+    """What only our models are called: their identifiers and their variables' names, except
+    one-letter and generic ones (x, F, time, ...), and the words pendulum, LQR and Riccati."""
+    words = {"lqr", "riccati"}
+    for description in (REPO_ROOT / "modelDescription").glob("*.xml"):
+        words.add(description.stem.lower())
+        for variable in ET.parse(description).iter("ScalarVariable"):
+            name = variable.get("name")  # der(x) is its state's derivative: x is listed
+            if "(" not in name and ("_" in name or len(name) >= 4 and name != "time"):
+                words.add(name.lower())
+    return words
+
+
+def test_the_word_list_knows_our_models():
+    words = pendulum_words()
+    assert {"invertedpendulum", "lqrcontroller", "theta", "x_ref", "theta_dot"} <= words
+
+
+def test_the_master_names_no_model_of_ours():
+    """Word by word, comments included; `pendulum-fmu` (the tool's name) is no model."""
+    words = pendulum_words()
+    found = []
+    sources = sorted((REPO_ROOT / "tools" / "src" / "master").glob("*.rs"))
+    assert len(sources) >= 5, "tools/src/master/ moved?"
+    for source in sources:
+        for number, line in enumerate(source.read_text().splitlines(), 1):
+            line = re.sub(r"pendulum[-_]fmu", "", line, flags=re.I)
+            for word in re.findall(r"[A-Za-z_][A-Za-z0-9_]*", line):
+                word = word.lower()
+                if word in words or "pendulum" in word or "lqr" in word:
+                    found.append(f"{source.relative_to(REPO_ROOT)}:{number}: {word}")
+    assert not found, "the master names our models:\n" + "\n".join(found)
