@@ -203,34 +203,56 @@ fn next_point(start: f64, stop: f64, step: f64, n: u64, variable: bool) -> Optio
     }
 }
 
-fn run(
-    fmus: &[(String, &Fmu)],
-    connections: &[Connection],
-    options: &Options,
-    qualified: bool,
-    sink: &mut dyn RowSink,
-) -> Result<(), String> {
-    let first = &fmus[0].1.description;
-    let de = first.default_experiment;
-    let start = options.start_time.or(de.start_time).unwrap_or(0.0);
-    let stop = options.stop_time.or(de.stop_time).unwrap_or(1.0);
-    let step = options
-        .step
-        .or(de.step_size)
-        .unwrap_or((stop - start) / 500.0);
-    if !start.is_finite() || !stop.is_finite() || stop <= start {
-        return Err(format!(
-            "the stop time ({stop}) must be finite and after the start time ({start})"
-        ));
-    }
-    if !(step.is_finite() && step > 0.0) {
-        return Err(format!("the communication step ({step}) must be positive"));
-    }
-    let variable_steps = fmus
-        .iter()
-        .all(|(_, f)| f.description.can_handle_variable_step_size);
+/// The communication grid of a run: its times and whether the last step may be shortened.
+struct Grid {
+    start: f64,
+    stop: f64,
+    step: f64,
+    variable_steps: bool,
+}
 
-    let index_of = |instance: &str| -> Result<usize, String> {
+impl Grid {
+    /// The times of `options`, else of the first FMU's DefaultExperiment, else [0, 1] in 500
+    /// steps; a variable last step only when every FMU accepts variable steps.
+    fn new(fmus: &[(String, &Fmu)], options: &Options) -> Result<Grid, String> {
+        let first = &fmus[0].1.description;
+        let de = first.default_experiment;
+        let start = options.start_time.or(de.start_time).unwrap_or(0.0);
+        let stop = options.stop_time.or(de.stop_time).unwrap_or(1.0);
+        let step = options
+            .step
+            .or(de.step_size)
+            .unwrap_or((stop - start) / 500.0);
+        if !start.is_finite() || !stop.is_finite() || stop <= start {
+            return Err(format!(
+                "the stop time ({stop}) must be finite and after the start time ({start})"
+            ));
+        }
+        if !(step.is_finite() && step > 0.0) {
+            return Err(format!("the communication step ({step}) must be positive"));
+        }
+        let variable_steps = fmus
+            .iter()
+            .all(|(_, f)| f.description.can_handle_variable_step_size);
+        Ok(Grid {
+            start,
+            stop,
+            step,
+            variable_steps,
+        })
+    }
+}
+
+/// The FMUs of a run by instance name, and how their variables are named: `name` (one FMU) or
+/// `instance.name` (a system).
+struct Names<'a> {
+    fmus: &'a [(String, &'a Fmu)],
+    qualified: bool,
+}
+
+impl<'a> Names<'a> {
+    fn index_of(&self, instance: &str) -> Result<usize, String> {
+        let fmus = self.fmus;
         fmus.iter().position(|(n, _)| n == instance).ok_or_else(|| {
             format!(
                 "there is no FMU instance \"{instance}\" (instances: {})",
@@ -240,32 +262,43 @@ fn run(
                     .join(", ")
             )
         })
-    };
-    // "name" (one FMU) or "instance.name" (a system) -> (instance index, variable).
-    let resolve = |name: &str| -> Result<(usize, &Variable), String> {
-        if qualified {
+    }
+
+    /// "name" (one FMU) or "instance.name" (a system) -> (instance index, variable).
+    fn resolve(&self, name: &str) -> Result<(usize, &'a Variable), String> {
+        let fmus = self.fmus;
+        if self.qualified {
             let (i, v) = name.split_once('.').ok_or_else(|| {
                 format!("\"{name}\" must be qualified by its instance: INSTANCE.VARIABLE")
             })?;
-            let k = index_of(i)?;
+            let k = self.index_of(i)?;
             Ok((k, fmus[k].1.variable(v)?))
         } else {
             Ok((0, fmus[0].1.variable(name)?))
         }
-    };
-    let column_name = |k: usize, v: &Variable| {
-        if qualified {
-            format!("{}.{}", fmus[k].0, v.name)
+    }
+
+    fn column_name(&self, k: usize, v: &Variable) -> String {
+        if self.qualified {
+            format!("{}.{}", self.fmus[k].0, v.name)
         } else {
             v.name.clone()
         }
-    };
+    }
 
-    // Connections, grouped by destination instance.
-    let mut wires: Vec<Vec<Wire>> = fmus.iter().map(|_| Vec::new()).collect();
+    /// One empty list per instance.
+    fn per_instance<T>(&self) -> Vec<Vec<T>> {
+        self.fmus.iter().map(|_| Vec::new()).collect()
+    }
+}
+
+/// The connections, checked and grouped by destination instance.
+fn wires<'a>(names: &Names<'a>, connections: &[Connection]) -> Result<Vec<Vec<Wire<'a>>>, String> {
+    let fmus = names.fmus;
+    let mut wires: Vec<Vec<Wire>> = names.per_instance();
     for c in connections {
-        let from = index_of(&c.from.0)?;
-        let to = index_of(&c.to.0)?;
+        let from = names.index_of(&c.from.0)?;
+        let to = names.index_of(&c.to.0)?;
         let from_var = fmus[from].1.variable(&c.from.1)?;
         let to_var = fmus[to].1.variable(&c.to.1)?;
         if from_var.causality != "output" {
@@ -295,12 +328,21 @@ fn run(
             to_var,
         });
     }
+    Ok(wires)
+}
 
-    // Input-table columns, grouped by instance.
-    let mut table_inputs: Vec<Vec<TableInput>> = fmus.iter().map(|_| Vec::new()).collect();
-    if let Some(table) = &options.input {
+/// The input table's columns, checked and grouped by instance.
+fn table_inputs<'a>(
+    names: &Names<'a>,
+    input: Option<&InputTable>,
+    wires: &[Vec<Wire>],
+) -> Result<Vec<Vec<TableInput<'a>>>, String> {
+    let mut table_inputs: Vec<Vec<TableInput>> = names.per_instance();
+    if let Some(table) = input {
         for (column, name) in table.names.iter().enumerate() {
-            let (k, variable) = resolve(name).map_err(|e| format!("input column: {e}"))?;
+            let (k, variable) = names
+                .resolve(name)
+                .map_err(|e| format!("input column: {e}"))?;
             if variable.causality != "input" {
                 return Err(format!(
                     "input column \"{name}\": the variable is not an input (causality {})",
@@ -325,11 +367,19 @@ fn run(
             });
         }
     }
+    Ok(table_inputs)
+}
 
-    // Start values.
+/// The `--set` start values, checked and parsed: (instance index, variable, value).
+fn start_values<'a>(
+    names: &Names<'a>,
+    options: &Options,
+) -> Result<Vec<(usize, &'a Variable, Value)>, String> {
     let mut start_values = Vec::new();
     for (name, text) in &options.start_values {
-        let (k, variable) = resolve(name).map_err(|e| format!("--set {name}: {e}"))?;
+        let (k, variable) = names
+            .resolve(name)
+            .map_err(|e| format!("--set {name}: {e}"))?;
         if variable.causality == "independent" {
             return Err(format!(
                 "--set {name}: {} is the independent variable (causality independent), the simulation time: it cannot be set; use --start-time",
@@ -344,105 +394,241 @@ fn run(
         }
         start_values.push((k, variable, Value::parse(variable, text)?));
     }
+    Ok(start_values)
+}
 
-    // Recorded columns.
-    let mut recorded: Vec<Vec<&Variable>> = fmus.iter().map(|_| Vec::new()).collect();
-    let mut order: Vec<(usize, usize)> = Vec::new(); // column -> (instance, index in recorded)
-    match &options.outputs {
-        Some(names) => {
-            for name in names {
-                let (k, v) = resolve(name).map_err(|e| format!("output variable: {e}"))?;
-                if v.var_type == VarType::String {
-                    return Err(format!("output variable {name}: String is not recorded"));
+/// The recorded variables: per instance, and the result's columns in order.
+struct Recorded<'a> {
+    recorded: Vec<Vec<&'a Variable>>,
+    /// column -> (instance, index in `recorded`)
+    order: Vec<(usize, usize)>,
+}
+
+impl<'a> Recorded<'a> {
+    /// `outputs` (checked), or by default every output of every FMU.
+    fn new(names: &Names<'a>, outputs: Option<&[String]>) -> Result<Recorded<'a>, String> {
+        let fmus = names.fmus;
+        let mut recorded: Vec<Vec<&Variable>> = names.per_instance();
+        let mut order: Vec<(usize, usize)> = Vec::new();
+        match outputs {
+            Some(outputs) => {
+                for name in outputs {
+                    let (k, v) = names
+                        .resolve(name)
+                        .map_err(|e| format!("output variable: {e}"))?;
+                    if v.var_type == VarType::String {
+                        return Err(format!("output variable {name}: String is not recorded"));
+                    }
+                    if v.causality == "independent" {
+                        return Err(format!(
+                            "output variable {name}: the independent variable (the time) is not recorded as a column: the first column \"time\" is it"
+                        ));
+                    }
+                    order.push((k, recorded[k].len()));
+                    recorded[k].push(v);
                 }
-                if v.causality == "independent" {
-                    return Err(format!(
-                        "output variable {name}: the independent variable (the time) is not recorded as a column: the first column \"time\" is it"
-                    ));
-                }
-                order.push((k, recorded[k].len()));
-                recorded[k].push(v);
             }
-        }
-        None => {
-            // As fmpy: per FMU, the outputs by type (Real, Integer, Boolean), each in model order.
-            for (k, (_, fmu)) in fmus.iter().enumerate() {
-                for kind in [VarType::Real, VarType::Integer, VarType::Boolean] {
-                    for v in fmu.description.outputs().filter(|v| match kind {
-                        VarType::Integer => {
-                            matches!(v.var_type, VarType::Integer | VarType::Enumeration)
+            None => {
+                // As fmpy: per FMU, the outputs by type (Real, Integer, Boolean), each in model order.
+                for (k, (_, fmu)) in fmus.iter().enumerate() {
+                    for kind in [VarType::Real, VarType::Integer, VarType::Boolean] {
+                        for v in fmu.description.outputs().filter(|v| match kind {
+                            VarType::Integer => {
+                                matches!(v.var_type, VarType::Integer | VarType::Enumeration)
+                            }
+                            k => v.var_type == k,
+                        }) {
+                            order.push((k, recorded[k].len()));
+                            recorded[k].push(v);
                         }
-                        k => v.var_type == k,
-                    }) {
-                        order.push((k, recorded[k].len()));
-                        recorded[k].push(v);
                     }
                 }
             }
         }
+        Ok(Recorded { recorded, order })
     }
-    let names = order
-        .iter()
-        .map(|&(k, i)| column_name(k, recorded[k][i]))
-        .collect();
-    let real = order
-        .iter()
-        .map(|&(k, i)| recorded[k][i].var_type == VarType::Real)
-        .collect();
-    sink.columns(names, real)?;
 
-    // Instantiate.
-    let mut instances = Vec::new();
-    for (name, fmu) in fmus {
-        instances.push(Instance::new(fmu, name)?);
+    /// Declares the result's columns to `sink`.
+    fn declare(&self, names: &Names, sink: &mut dyn RowSink) -> Result<(), String> {
+        let (recorded, order) = (&self.recorded, &self.order);
+        let columns = order
+            .iter()
+            .map(|&(k, i)| names.column_name(k, recorded[k][i]))
+            .collect();
+        let real = order
+            .iter()
+            .map(|&(k, i)| recorded[k][i].var_type == VarType::Real)
+            .collect();
+        sink.columns(columns, real)
     }
-    let mut buffers: Vec<Vec<f64>> = fmus.iter().map(|_| Vec::new()).collect();
-    let mut readings: Vec<Reading> = recorded.iter().map(|r| Reading::new(r)).collect();
-    let mut wire_readings: Vec<Vec<Reading>> = wires
-        .iter()
-        .map(|ws| ws.iter().map(|w| Reading::new(&[w.from_var])).collect())
-        .collect();
-    let mut value = Vec::new();
-    let mut row = Vec::with_capacity(order.len());
-    let mut record = |sink: &mut dyn RowSink, instances: &[Instance], t: f64| {
-        for (k, inst) in instances.iter().enumerate() {
-            inst.read(&mut readings[k], &mut buffers[k])?;
+}
+
+/// What moves between the instances and the result during a run: the recorded rows, the
+/// connections' values and the input table's, with their reading buffers.
+struct Exchange<'a> {
+    order: Vec<(usize, usize)>,
+    readings: Vec<Reading>,
+    buffers: Vec<Vec<f64>>,
+    row: Vec<f64>,
+    input: Option<&'a InputTable>,
+    table_inputs: Vec<Vec<TableInput<'a>>>,
+    wires: Vec<Vec<Wire<'a>>>,
+    wire_readings: Vec<Vec<Reading>>,
+    value: Vec<f64>,
+}
+
+impl<'a> Exchange<'a> {
+    fn new(
+        recorded: Recorded<'a>,
+        input: Option<&'a InputTable>,
+        table_inputs: Vec<Vec<TableInput<'a>>>,
+        wires: Vec<Vec<Wire<'a>>>,
+    ) -> Exchange<'a> {
+        let wire_readings = wires
+            .iter()
+            .map(|ws| ws.iter().map(|w| Reading::new(&[w.from_var])).collect())
+            .collect();
+        Exchange {
+            readings: recorded.recorded.iter().map(|r| Reading::new(r)).collect(),
+            buffers: recorded.recorded.iter().map(|_| Vec::new()).collect(),
+            row: Vec::with_capacity(recorded.order.len()),
+            order: recorded.order,
+            input,
+            table_inputs,
+            wires,
+            wire_readings,
+            value: Vec::new(),
         }
-        row.clear();
-        row.extend(order.iter().map(|&(k, i)| buffers[k][i]));
-        sink.row(t, &row)
-    };
-    // Sets instance k's inputs: from the table at t, then from its connections.
-    let mut set_inputs = |instances: &[Instance], k: usize, t: f64| -> Result<(), String> {
-        if let Some(input) = &options.input {
-            for ti in &table_inputs[k] {
+    }
+
+    /// Reads the recorded variables of every instance and hands the row at `t` to `sink`.
+    fn record(
+        &mut self,
+        sink: &mut dyn RowSink,
+        instances: &[Instance],
+        t: f64,
+    ) -> Result<(), String> {
+        for (k, inst) in instances.iter().enumerate() {
+            inst.read(&mut self.readings[k], &mut self.buffers[k])?;
+        }
+        self.row.clear();
+        let buffers = &self.buffers;
+        self.row
+            .extend(self.order.iter().map(|&(k, i)| buffers[k][i]));
+        sink.row(t, &self.row)
+    }
+
+    /// Sets instance k's inputs: from the table at t, then from its connections.
+    fn set_inputs(&mut self, instances: &[Instance], k: usize, t: f64) -> Result<(), String> {
+        if let Some(input) = self.input {
+            for ti in &self.table_inputs[k] {
                 instances[k].set_number(ti.variable, input.value(ti.column, t, ti.continuous))?;
             }
         }
-        for (w, reading) in wires[k].iter().zip(&mut wire_readings[k]) {
-            instances[w.from].read(reading, &mut value)?;
-            instances[k].set_number(w.to_var, value[0])?;
+        for (w, reading) in self.wires[k].iter().zip(&mut self.wire_readings[k]) {
+            instances[w.from].read(reading, &mut self.value)?;
+            instances[k].set_number(w.to_var, self.value[0])?;
         }
         Ok(())
-    };
-
-    for inst in &instances {
-        inst.setup_experiment(start, Some(stop))?;
     }
-    for (k, variable, v) in &start_values {
+}
+
+/// Why a run stops at a step: the message, and for an FMU that terminated the simulation, the
+/// last successful time it reports.
+struct StepFailure {
+    message: String,
+    terminated_at: Option<f64>,
+}
+
+/// `fmi2DoStep(t, h)` of one instance: its warnings go to stderr, anything worse stops the run.
+fn do_step(inst: &Instance, t: f64, h: f64) -> Result<(), StepFailure> {
+    let failure = |message| StepFailure {
+        message,
+        terminated_at: None,
+    };
+    let (status, log) = inst.do_step(t, h);
+    match status {
+        Status::Ok => {}
+        Status::Warning => {
+            for r in log.iter().filter(|r| r.status != Status::Ok) {
+                eprintln!("warning: {}: {}", inst.name, r.message);
+            }
+        }
+        Status::Discard => {
+            let (terminated, last) = inst.discard_status();
+            let said = call_error(
+                &inst.name,
+                &format!("fmi2DoStep(t = {t}, h = {h})"),
+                status,
+                &log,
+            );
+            if terminated == Some(true) {
+                let until = last.unwrap_or(t);
+                return Err(StepFailure {
+                    message: format!(
+                        "{said}; the FMU terminated the simulation at t = {until} (last successful time); the result ends there"
+                    ),
+                    terminated_at: Some(until),
+                });
+            }
+            return Err(failure(format!(
+                "{said}; the FMU did not terminate, but this master does not retry or shorten steps"
+            )));
+        }
+        _ => {
+            return Err(failure(call_error(
+                &inst.name,
+                &format!("fmi2DoStep(t = {t}, h = {h})"),
+                status,
+                &log,
+            )))
+        }
+    }
+    Ok(())
+}
+
+/// Sets up and initializes every instance: the experiment, the start values, the inputs at the
+/// start time; then records the first row.
+fn initialize(
+    instances: &[Instance],
+    exchange: &mut Exchange,
+    start_values: &[(usize, &Variable, Value)],
+    grid: &Grid,
+    sink: &mut dyn RowSink,
+) -> Result<(), String> {
+    for inst in instances {
+        inst.setup_experiment(grid.start, Some(grid.stop))?;
+    }
+    for (k, variable, v) in start_values {
         instances[*k].set(variable, v)?;
     }
-    for inst in &instances {
+    for inst in instances {
         inst.enter_initialization_mode()?;
     }
     for k in 0..instances.len() {
-        set_inputs(&instances, k, start)?;
+        exchange.set_inputs(instances, k, grid.start)?;
     }
-    for inst in &instances {
+    for inst in instances {
         inst.exit_initialization_mode()?;
     }
-    record(sink, &instances, start)?;
+    exchange.record(sink, instances, grid.start)
+}
 
+/// Steps every instance over the grid (Gauss–Seidel in list order), recording a row per
+/// communication point.
+fn step_to_stop(
+    instances: &[Instance],
+    exchange: &mut Exchange,
+    grid: &Grid,
+    options: &Options,
+    sink: &mut dyn RowSink,
+) -> Result<(), String> {
+    let Grid {
+        start,
+        stop,
+        step,
+        variable_steps,
+    } = *grid;
     let mut progress = Progress::new(
         options.progress,
         options
@@ -462,56 +648,52 @@ fn run(
             return Err(format!("interrupted by {signal} at t = {t}"));
         }
         for k in 0..instances.len() {
-            set_inputs(&instances, k, t)?;
-            let inst = &instances[k];
-            let (status, log) = inst.do_step(t, h);
-            match status {
-                Status::Ok => {}
-                Status::Warning => {
-                    for r in log.iter().filter(|r| r.status != Status::Ok) {
-                        eprintln!("warning: {}: {}", inst.name, r.message);
+            exchange.set_inputs(instances, k, t)?;
+            if let Err(failure) = do_step(&instances[k], t, h) {
+                if let Some(until) = failure.terminated_at {
+                    if instances.len() == 1 && until > t && !isclose(until, t) {
+                        // The outputs hold the last successful state: record it.
+                        let _ = exchange.record(sink, instances, until);
                     }
                 }
-                Status::Discard => {
-                    let (terminated, last) = inst.discard_status();
-                    let said = call_error(
-                        &inst.name,
-                        &format!("fmi2DoStep(t = {t}, h = {h})"),
-                        status,
-                        &log,
-                    );
-                    if terminated == Some(true) {
-                        let until = last.unwrap_or(t);
-                        if fmus.len() == 1 && until > t && !isclose(until, t) {
-                            // The outputs hold the last successful state: record it.
-                            let _ = record(sink, &instances, until);
-                        }
-                        return Err(format!(
-                            "{said}; the FMU terminated the simulation at t = {until} (last successful time); the result ends there"
-                        ));
-                    }
-                    return Err(format!(
-                        "{said}; the FMU did not terminate, but this master does not retry or shorten steps"
-                    ));
-                }
-                _ => {
-                    return Err(call_error(
-                        &inst.name,
-                        &format!("fmi2DoStep(t = {t}, h = {h})"),
-                        status,
-                        &log,
-                    ))
-                }
+                return Err(failure.message);
             }
         }
         t = next;
         if isclose(t, start + (n + 1) as f64 * step) {
             n += 1;
         }
-        record(sink, &instances, t)?;
+        exchange.record(sink, instances, t)?;
         progress.update(t);
     }
     progress.finish();
+    Ok(())
+}
+
+/// A run: everything named in `options` and `connections` is resolved and checked before the
+/// first FMU is instantiated; then the instances are initialized, stepped and terminated.
+fn run(
+    fmus: &[(String, &Fmu)],
+    connections: &[Connection],
+    options: &Options,
+    qualified: bool,
+    sink: &mut dyn RowSink,
+) -> Result<(), String> {
+    let grid = Grid::new(fmus, options)?;
+    let names = Names { fmus, qualified };
+    let wires = wires(&names, connections)?;
+    let table_inputs = table_inputs(&names, options.input.as_ref(), &wires)?;
+    let start_values = start_values(&names, options)?;
+    let recorded = Recorded::new(&names, options.outputs.as_deref())?;
+    recorded.declare(&names, sink)?;
+
+    let mut instances = Vec::new();
+    for (name, fmu) in fmus {
+        instances.push(Instance::new(fmu, name)?);
+    }
+    let mut exchange = Exchange::new(recorded, options.input.as_ref(), table_inputs, wires);
+    initialize(&instances, &mut exchange, &start_values, &grid, sink)?;
+    step_to_stop(&instances, &mut exchange, &grid, options, sink)?;
     for inst in &instances {
         inst.terminate()?;
     }
