@@ -78,3 +78,25 @@ def test_the_master_names_no_model_of_ours():
                 if word in words or "pendulum" in word or "lqr" in word:
                     found.append(f"{source.relative_to(REPO_ROOT)}:{number}: {word}")
     assert not found, "the master names our models:\n" + "\n".join(found)
+
+
+def linked_crates():
+    """The crates.io crates linked into the FMU binary on any platform (proc-macros run at
+    compile time and are not linked)."""
+    run = subprocess.run(["cargo", "tree", "--offline", "-p", "pendulum-fmu", "-e", "normal",
+                          "--target", "all", "--prefix", "none"],
+                         cwd=REPO_ROOT, capture_output=True, text=True, check=True)
+    return {line.split()[0] for line in run.stdout.splitlines()
+            if line.strip() and "(proc-macro)" not in line and "(/" not in line}
+
+
+def test_the_fmus_licence_list_names_exactly_the_linked_crates():
+    """documentation/licenses/README.txt of every FMU lists what its binary links; the tools'
+    crates (zip, quick-xml, libloading, ...) are not in it."""
+    readme = (REPO_ROOT / "licenses" / "README.txt").read_text()
+    section = readme[readme.index("Crates from crates.io"):].split("\n\n")[0]
+    listed = set(re.findall(r"\b([a-z][a-z0-9_-]*[a-z0-9])(?: \d+\.\d+)?(?=[,\s])",
+                            "\n".join(line for line in section.splitlines()[2:])))
+    crates = linked_crates()
+    assert "nalgebra" in crates and "zip" not in crates
+    assert listed == crates

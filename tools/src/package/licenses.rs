@@ -7,24 +7,11 @@
 use super::Platform;
 
 /// Licence files of every FMU (the README lists what each one covers).
-const COMMON: [(&str, &str); 6] = [
+const COMMON: [(&str, &str); 2] = [
     ("MIT.txt", include_str!("../../../licenses/MIT.txt")),
     (
         "Apache-2.0.txt",
         include_str!("../../../licenses/Apache-2.0.txt"),
-    ),
-    ("MIT-zip.txt", include_str!("../../../licenses/MIT-zip.txt")),
-    (
-        "MIT-quick-xml.txt",
-        include_str!("../../../licenses/MIT-quick-xml.txt"),
-    ),
-    (
-        "MIT-simd-adler32.txt",
-        include_str!("../../../licenses/MIT-simd-adler32.txt"),
-    ),
-    (
-        "ISC-libloading.txt",
-        include_str!("../../../licenses/ISC-libloading.txt"),
     ),
 ];
 
