@@ -153,7 +153,7 @@ pub fn write_case(case: &Case, dir: &Path) -> Result<Vec<PathBuf>, String> {
         &csv_text(&names, &rows),
         &mut written,
     )?;
-    let tolerance = crate::models::find(case.model)
+    let tolerance = pendulum_fmu::models::find(case.model)
         .and_then(|f| f.info.default_tolerance)
         .ok_or_else(|| format!("{}: no DefaultExperiment tolerance", case.model))?;
     write(
