@@ -13,6 +13,7 @@
 pub mod fmi2;
 pub mod models;
 pub mod physics;
+pub mod text;
 
 /// The models the exported FMI functions serve (the FMI layer asks for them by GUID); in the
 /// library's own tests, the test models too.
