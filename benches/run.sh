@@ -13,9 +13,9 @@ QUICK=0
 # Row 9's peer: the FMU binary with the platform's libm (benches/libm.rs says why).
 LIBM_PEER="$ROOT/target/bench-platform-libm/release/libpendulum_fmu.so"
 run_row9() {
-    cargo build --release --lib --no-default-features --target-dir target/bench-platform-libm
+    cargo build --release -p pendulum-fmu --lib --no-default-features --target-dir target/bench-platform-libm
     rm -f target/bench-results/row9.txt
-    PENDULUM_PLATFORM_LIBM_LIBRARY="$LIBM_PEER" cargo bench --bench libm -- "$@"
+    PENDULUM_PLATFORM_LIBM_LIBRARY="$LIBM_PEER" cargo bench -p pendulum-fmu --bench libm -- "$@"
 }
 #   ./benches/run.sh --row9   row 9 alone, written into the existing BENCHMARKS.md
 if [[ "${1:-}" == "--row9" ]]; then
@@ -74,7 +74,7 @@ fi
 
 echo "==== Rust benches (criterion)"
 PYTHONHOME="$PYHOME" PENDULUM_LIBPYTHON="$LIBPYTHON" PENDULUM_PYFMU_DIR="$PYFMU/unpacked" \
-    cargo bench --bench step --bench init --bench scale --bench pyfmu -- "${BENCH_ARGS[@]}"
+    cargo bench -p pendulum-fmu --bench step --bench init --bench scale --bench pyfmu -- "${BENCH_ARGS[@]}"
 run_row9 "${BENCH_ARGS[@]}"
 
 echo "==== Python benches"

@@ -21,6 +21,7 @@ use crate::physics::cartpole::CartPole;
 use crate::physics::cartpole::State;
 use crate::physics::lqr::{design_gain_schedule, GainSchedule, LqrDesign};
 use crate::physics::rk2::{rk2_midpoint_step, VectorField};
+use crate::text::Number;
 
 /// The model of this identifier, if the library has it.
 pub fn find(model_identifier: &str) -> Option<&'static ModelFactory> {
@@ -71,7 +72,9 @@ pub fn substep_count(step: f64, h: f64) -> Result<usize, String> {
     let ratio = step / h;
     if !(ratio.is_finite() && ratio <= MAX_SUBSTEPS_PER_STEP) {
         return Err(format!(
-            "communicationStepSize / h = {step} / {h} would take more than {MAX_SUBSTEPS_PER_STEP:e} RK2 substeps; use a larger h or a smaller step"
+            "communicationStepSize / h = {} / {} would take more than {MAX_SUBSTEPS_PER_STEP:e} RK2 substeps; use a larger h or a smaller step",
+            Number(step),
+            Number(h)
         ));
     }
     Ok((crate::physics::ceil(ratio * (1.0 - 1e-9)) as usize).max(1))
@@ -120,7 +123,9 @@ impl LargeSubstepWarning {
         }
         self.warned = true;
         Some(format!(
-            "h = {h} is larger than the communication step {step}: the step is integrated in one RK2 substep of {step} (h is cut to the step; this warning is given once)"
+            "h = {} is larger than the communication step {step}: the step is integrated in one RK2 substep of {step} (h is cut to the step; this warning is given once)",
+            Number(h),
+            step = Number(step)
         ))
     }
 }
@@ -218,7 +223,9 @@ impl GainCache {
         }
         self.warned_beyond_horizon = true;
         Some(format!(
-            "t = {time:.6e} is beyond the end of the finite LQR horizon (t = {end:.6e}): the controller holds the terminal gain K(T) from now on"
+            "t = {} is beyond the end of the finite LQR horizon (t = {}): the controller holds the terminal gain K(T) from now on",
+            Number(time),
+            Number(end)
         ))
     }
 }
@@ -401,15 +408,17 @@ mod tests {
     }
 
     /// The shipped descriptions are a contract (names, value references, defaults): the GUID is a
-    /// hash of the source, so these pin the XML of each FMU byte for byte.
+    /// hash of the shipped XML before its GUID and date are filled in (comments stripped), so these
+    /// pin it byte for byte. Changed deliberately by issue 15 (bounds, display units, nominals,
+    /// tolerance, generationDateAndTime): FMU states saved by an older build are refused.
     #[test]
     fn the_shipped_model_descriptions_are_unchanged() {
         for (model, guid) in [
-            ("InvertedPendulum", "{f40f863b-7d72-01c6-1a82-f5604161e9e3}"),
-            ("LqrController", "{4e6e68aa-8e7d-0b7e-e39c-5a772e60f02a}"),
+            ("InvertedPendulum", "{e6a8eb6c-dcb7-b7b6-67f6-8a91c9ee5215}"),
+            ("LqrController", "{7963fe3e-c2b4-5613-a4bf-5735911e8432}"),
             (
                 "InvertedPendulumLqr",
-                "{ca3dca2c-0e43-6def-264b-db61508b888d}",
+                "{9b79862e-67dc-89f2-64b2-8073a301ea74}",
             ),
         ] {
             assert_eq!(find(model).map(|f| f.info.guid), Some(guid), "{model}");
