@@ -129,6 +129,12 @@ def test_win64_dll_exports_the_fmi_functions_and_imports_system_dlls_only(model,
     assert imports and imports <= SYSTEM_DLLS, f"non-system imports: {imports - SYSTEM_DLLS}"
     exports = set(re.findall(r"\]\s+(fmi2\w+)$", dump, re.MULTILINE))
     assert len(exports) == 44, sorted(exports)
+    # No inexact maths from the C runtime (src/physics/math.rs; the exact ceil and floor may come).
+    msvcrt = dump.split("DLL Name: msvcrt.dll", 1)[1].split("DLL Name:", 1)[0]
+    imported = set(re.findall(r"^\s+[0-9a-f]+\s+\d+\s+(\w+)$", msvcrt, re.MULTILINE))
+    assert "memcpy" in imported  # the table was read
+    math = {"sin", "cos", "tan", "atan", "atan2", "exp", "log", "log10", "pow", "_hypot", "hypot", "sqrt", "fma"}
+    assert not imported & math, sorted(imported & math)
 
 
 def test_c_master_gets_the_same_bits_from_win64_under_wine_as_from_linux64(

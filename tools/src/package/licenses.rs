@@ -13,7 +13,10 @@ const COMMON: [(&str, &str); 3] = [
         "Apache-2.0.txt",
         include_str!("../../../licenses/Apache-2.0.txt"),
     ),
-    ("MIT-libm.txt", include_str!("../../../licenses/MIT-libm.txt")),
+    (
+        "MIT-libm.txt",
+        include_str!("../../../licenses/MIT-libm.txt"),
+    ),
 ];
 
 /// Licence files added when the FMU carries a linux64 binary.
