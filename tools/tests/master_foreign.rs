@@ -1,8 +1,10 @@
 //! The master on an FMU that is not ours: a small FMI 2.0 Co-Simulation FMU written here in C
 //! (compiled with the system's C compiler, which Rust's linker needs anyway), with Integer and
-//! Boolean variables, only the functions the master needs exported, and a logger call whose format
-//! is not "%s". It checks that the master resolves only what it needs, records Integer/Boolean
-//! outputs, applies Integer/Boolean inputs, and turns fmi2Error and fmi2Fatal into clear errors.
+//! Boolean variables, only the functions the master needs exported, and logger calls with printf
+//! arguments (formatted by the master's C shim; one is longer than its first buffer). It checks
+//! that the master resolves only what it needs, records Integer/Boolean outputs, applies
+//! Integer/Boolean inputs, formats the FMU's messages, and turns fmi2Error and fmi2Fatal into
+//! clear errors.
 
 use pendulum_fmu_tools::master::{self, InputTable, Options};
 use std::path::{Path, PathBuf};
@@ -56,8 +58,13 @@ fmi2Status fmi2Terminate(fmi2Component c) { return 0; }
 fmi2Status fmi2DoStep(fmi2Component c, double t, double h, int noSet) {
     Counter *s = c;
     if (s->n + s->increment == s->fail_at && !s->hold) {
-        s->cb.logger(s->cb.componentEnvironment, s->name, s->fatal ? 4 : 3, "logStatusError",
-                     "step %d failed", s->fail_at);
+        if (s->fatal)  /* longer than the logger's first buffer: 3000 spaces padding */
+            s->cb.logger(s->cb.componentEnvironment, s->name, 4, "logStatusFatal",
+                         "step %d is fatal:%*s end", s->fail_at, 3000, "");
+        else
+            s->cb.logger(s->cb.componentEnvironment, s->name, 3, "logStatusError",
+                         "step %d of %s failed at t = %g (k = %.2f, %s)", s->fail_at, s->name, t,
+                         s->k, "100%");
         return s->fatal ? 4 : 3;
     }
     if (!s->hold) s->n += s->increment;
@@ -213,7 +220,7 @@ fn integer_and_boolean_inputs_follow_the_table() {
 }
 
 #[test]
-fn a_failing_step_reports_the_status_and_the_format_string() {
+fn a_failing_step_reports_the_status_and_the_formatted_message() {
     let err = master::simulate_fmu(counter_fmu(), &set(&[("fail_at", "3")]))
         .expect_err("the third step fails");
     assert!(
@@ -226,8 +233,13 @@ fn a_failing_step_reports_the_status_and_the_format_string() {
         "{}",
         err.message
     );
-    // A format other than "%s" is shown as it is (its arguments are not read).
-    assert!(err.message.contains("step %d failed"), "{}", err.message);
+    // The message is formatted with its arguments (printf-style, as FMI 2.0 specifies).
+    assert!(
+        err.message
+            .contains("step 3 of Counter failed at t = 0.5 (k = 2.00, 100%)"),
+        "{}",
+        err.message
+    );
     let partial = err.partial.expect("the result up to the failure");
     assert_eq!(partial.times, vec![0.0, 0.25, 0.5]);
 }
@@ -241,6 +253,9 @@ fn a_fatal_step_is_an_error_not_a_crash() {
         "{}",
         err.message
     );
+    // A message longer than the logger's first buffer arrives whole.
+    let padded = format!("step 2 is fatal:{} end", " ".repeat(3000));
+    assert!(err.message.contains(&padded), "{}", err.message);
 }
 
 #[test]

@@ -488,30 +488,34 @@ unsafe fn c_str(s: *const c_char) -> String {
     }
 }
 
-/// The logger, declared with the five fixed parameters of `fmi2CallbackLogger` and one
-/// `*const c_char` for the first variadic argument (see the SAFETY comment in [`Instance::new`]).
-extern "C" fn logger(
+extern "C" {
+    /// The logger given to FMUs (src/master/logger.c): formats the message with its arguments
+    /// (`vsnprintf`) and passes the finished string to [`pendulum_master_log`].
+    fn pendulum_master_logger(
+        env: fmi2ComponentEnvironment,
+        instance_name: fmi2String,
+        status: fmi2Status,
+        category: fmi2String,
+        format: fmi2String,
+        ...
+    );
+}
+
+/// Records one formatted message (called by the C shim `pendulum_master_logger` only).
+#[no_mangle]
+extern "C" fn pendulum_master_log(
     env: fmi2ComponentEnvironment,
     instance_name: fmi2String,
     status: fmi2Status,
     category: fmi2String,
-    format: fmi2String,
-    arg0: *const c_char,
+    message: fmi2String,
 ) {
     // Never unwind into the FMU.
     let _ = std::panic::catch_unwind(|| {
         // SAFETY: the FMI standard (2.1.5) passes NULL or NUL-terminated strings that live for
-        // the call.
-        let (instance, category, format) =
-            unsafe { (c_str(instance_name), c_str(category), c_str(format)) };
-        let message = if format == "%s" {
-            // SAFETY: with the format "%s" a printf-style logger call carries exactly one string
-            // argument, which arrives where `arg0` is read (see `Instance::new`).
-            unsafe { c_str(arg0) }
-        } else {
-            // Any other format is shown as it is, its arguments not substituted.
-            format
-        };
+        // the call, and the shim passes its formatted message (alive until it returns).
+        let (instance, category, message) =
+            unsafe { (c_str(instance_name), c_str(category), c_str(message)) };
         let record = LogRecord {
             instance,
             status: Status::from_c(status),
@@ -623,32 +627,8 @@ impl<'a> Instance<'a> {
         });
         let env = &*sink as *const LogSink as *mut c_void;
         lock(live_sinks()).insert(env as usize);
-        // SAFETY: `logger` is declared with the five fixed parameters of fmi2CallbackLogger plus
-        // one `*const c_char` standing for the first variadic argument (Rust stable cannot define
-        // a C-variadic function). On the x86_64 System V ABI (binaries/linux64) variadic arguments of
-        // integer/pointer class are passed exactly like fixed ones (the 6th integer argument in
-        // %r9; %al, the vector-register count of a variadic call, is ignored by a non-variadic
-        // callee), and on the Windows x64 ABI (binaries/win64) too (the 6th argument in the same
-        // stack slot either way), so calling `logger`
-        // through the variadic pointer type reads that argument correctly. `logger` reads `arg0`
-        // only when the format is exactly "%s", where a printf-style call passes one string
-        // (our FMUs always log that way). LIMITATION: for any other format the message shown is
-        // the format string itself, its arguments not substituted (they are never read).
-        let logger_ptr: fmi2CallbackLogger = unsafe {
-            std::mem::transmute::<
-                extern "C" fn(
-                    fmi2ComponentEnvironment,
-                    fmi2String,
-                    fmi2Status,
-                    fmi2String,
-                    fmi2String,
-                    *const c_char,
-                ),
-                fmi2CallbackLogger,
-            >(logger)
-        };
         let callbacks = Box::new(fmi2CallbackFunctions {
-            logger: Some(logger_ptr),
+            logger: Some(pendulum_master_logger),
             allocateMemory: Some(calloc_cb),
             freeMemory: Some(free_cb),
             stepFinished: None,
