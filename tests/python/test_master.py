@@ -244,8 +244,9 @@ def test_master_draws_a_progress_bar_only_on_a_terminal(closed_loop_fmu, tmp_pat
             os.close(slave_fd)
         os.close(master_fd)
     assert run.returncode == 0
-    assert re.search(rb"\r\[[#-]{30}\] +\d+%  t = \d+\.\d{3} s", seen), seen[:200]
-    assert seen.endswith(b"\r"), "the bar is cleared at the end"
+    assert re.search(rb"\[[#-]{30}\] +\d+%  t = \d+\.\d{3} s", seen), seen[:200]
+    # indicatif clears the line (carriage return, ANSI erase-line) before each redraw and at the end.
+    assert seen.endswith(b"\r\x1b[2K"), "the bar is cleared at the end"
     # ... and with stderr on a pipe, nothing is written there.
     piped = subprocess.run(args, capture_output=True, timeout=120)
     assert piped.returncode == 0 and piped.stderr == b""

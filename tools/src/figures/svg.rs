@@ -171,20 +171,67 @@ fn y_ticks(panel: &Panel, lo: f64, hi: f64) -> Vec<(f64, String)> {
     }
 }
 
+/// Where panel `i` is drawn: its pixel rows and its y range (transformed for a log panel).
+struct PanelFrame {
+    i: usize,
+    top: f64,
+    bottom: f64,
+    lo: f64,
+    hi: f64,
+}
+
+impl PanelFrame {
+    fn new(panel: &Panel, i: usize) -> PanelFrame {
+        let top = TOP + i as f64 * (PANEL_HEIGHT + GAP);
+        let (lo, hi) = y_range(panel);
+        PanelFrame {
+            i,
+            top,
+            bottom: top + PANEL_HEIGHT,
+            lo,
+            hi,
+        }
+    }
+
+    /// The pixel row of a (transformed) value.
+    fn py(&self, y: f64) -> f64 {
+        self.bottom - (y - self.lo) / (self.hi - self.lo) * PANEL_HEIGHT
+    }
+}
+
 /// Panel `i`: its frame, grid and ticks, its curves, its legend, and a word when it is zero
 /// throughout (a flat line at 0 would look like a missing curve).
 fn draw_panel(out: &mut String, layout: &Layout, panel: &Panel, i: usize, last: bool) {
-    let top = TOP + i as f64 * (PANEL_HEIGHT + GAP);
-    let bottom = top + PANEL_HEIGHT;
-    let plot_w = layout.plot_w;
-    let (lo, hi) = y_range(panel);
-    let py = |y: f64| bottom - (y - lo) / (hi - lo) * PANEL_HEIGHT;
+    let frame = PanelFrame::new(panel, i);
+    draw_y_axis(out, layout, panel, &frame);
+    draw_time_grid(out, layout, &frame, last);
+    draw_y_label(out, panel, &frame);
+    for (k, s) in panel.series.iter().enumerate() {
+        draw_series(
+            out,
+            s,
+            |t| layout.px(t),
+            |y| frame.py(transform(y, panel.log)),
+        );
+        draw_legend(
+            out,
+            s,
+            LEFT + layout.plot_w + 10.0,
+            frame.top + 14.0 + 18.0 * k as f64,
+        );
+    }
+    draw_zero_note(out, layout, panel, &frame);
+}
+
+/// The panel's box and its horizontal grid lines with their tick labels.
+fn draw_y_axis(out: &mut String, layout: &Layout, panel: &Panel, frame: &PanelFrame) {
+    let (top, i, plot_w) = (frame.top, frame.i, layout.plot_w);
     let _ = writeln!(
         out,
         r##"<rect x="{LEFT}" y="{top}" width="{plot_w}" height="{PANEL_HEIGHT}" fill="none" stroke="#444"/>"##
     );
-    for (v, text) in y_ticks(panel, lo, hi) {
-        let y = py(v);
+    for (v, text) in y_ticks(panel, frame.lo, frame.hi) {
+        let y = frame.py(v);
         let _ = writeln!(
             out,
             r##"<line x1="{LEFT}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#ddd"/><text class="ytick" data-panel="{i}" x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"##,
@@ -194,6 +241,11 @@ fn draw_panel(out: &mut String, layout: &Layout, panel: &Panel, i: usize, last: 
             escape(&text)
         );
     }
+}
+
+/// The vertical grid lines at the time ticks, labelled under the `last` panel only.
+fn draw_time_grid(out: &mut String, layout: &Layout, frame: &PanelFrame, last: bool) {
+    let (top, bottom) = (frame.top, frame.bottom);
     for v in ticks(layout.t0, layout.t1) {
         let x = layout.px(v);
         let _ = writeln!(
@@ -209,27 +261,32 @@ fn draw_panel(out: &mut String, layout: &Layout, panel: &Panel, i: usize, last: 
             );
         }
     }
-    let middle = top + PANEL_HEIGHT / 2.0;
+}
+
+/// The panel's y label, turned upright along its left side.
+fn draw_y_label(out: &mut String, panel: &Panel, frame: &PanelFrame) {
+    let (i, middle) = (frame.i, frame.top + PANEL_HEIGHT / 2.0);
     let _ = writeln!(
         out,
         r#"<text class="ylabel" data-panel="{i}" x="18" y="{middle:.1}" text-anchor="middle" transform="rotate(-90 18 {middle:.1})">{}</text>"#,
         escape(&panel.ylabel)
     );
-    for (k, s) in panel.series.iter().enumerate() {
-        draw_series(out, s, |t| layout.px(t), |y| py(transform(y, panel.log)));
-        draw_legend(out, s, LEFT + plot_w + 10.0, top + 14.0 + 18.0 * k as f64);
-    }
+}
+
+/// "NAME = 0 throughout" over a linear panel whose every series is zero.
+fn draw_zero_note(out: &mut String, layout: &Layout, panel: &Panel, frame: &PanelFrame) {
     let zero = |s: &Series| s.y.iter().all(|&y| y == 0.0);
-    if !panel.log && panel.series.iter().all(zero) {
-        let names: Vec<&str> = panel.series.iter().map(|s| s.name.as_str()).collect();
-        fitted_text(
-            out,
-            "zero",
-            (LEFT + plot_w / 2.0, py(0.0) - 8.0, "middle"),
-            (12.0, plot_w - 20.0),
-            &format!("{} = 0 throughout", names.join(", ")),
-        );
+    if panel.log || !panel.series.iter().all(zero) {
+        return;
     }
+    let names: Vec<&str> = panel.series.iter().map(|s| s.name.as_str()).collect();
+    fitted_text(
+        out,
+        "zero",
+        (LEFT + layout.plot_w / 2.0, frame.py(0.0) - 8.0, "middle"),
+        (12.0, layout.plot_w - 20.0),
+        &format!("{} = 0 throughout", names.join(", ")),
+    );
 }
 
 /// A series as polylines (broken where a sample is not finite; at most about 2000 points).
@@ -305,17 +362,10 @@ fn note_lines(note: Option<&str>) -> Vec<String> {
 /// and what is drawn here (stacked panels, ticks, a legend, a log panel) is about 200 lines.
 pub fn plot(title: &str, panels: &[Panel], note: Option<&str>) -> String {
     let n = panels.len().max(1) as f64;
-    let lines = note_lines(note).len() as f64;
-    let height = TOP + n * PANEL_HEIGHT + (n - 1.0) * GAP + BOTTOM + NOTE_LINE * lines + 6.0;
-    let (t0, t1) = panels
-        .iter()
-        .flat_map(|p| p.series.iter())
-        .flat_map(|s| s.t.iter().copied())
-        .filter(|t| t.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| {
-            (a.min(t), b.max(t))
-        });
-    let (t0, t1) = if t0 < t1 { (t0, t1) } else { (0.0, 1.0) };
+    let note = note_lines(note);
+    let panels_bottom = TOP + n * PANEL_HEIGHT + (n - 1.0) * GAP;
+    let height = panels_bottom + BOTTOM + NOTE_LINE * note.len() as f64 + 6.0;
+    let (t0, t1) = time_range(panels);
     let layout = Layout {
         t0,
         t1,
@@ -325,24 +375,45 @@ pub fn plot(title: &str, panels: &[Panel], note: Option<&str>) -> String {
     for (i, panel) in panels.iter().enumerate() {
         draw_panel(&mut out, &layout, panel, i, i + 1 == panels.len());
     }
-    let last_bottom = TOP + n * PANEL_HEIGHT + (n - 1.0) * GAP;
+    draw_footer(&mut out, &layout, panels_bottom, &note);
+    out.push_str("</svg>\n");
+    out
+}
+
+/// The time axis shared by the panels: the finite times of all series (0..1 if none).
+fn time_range(panels: &[Panel]) -> (f64, f64) {
+    let (t0, t1) = panels
+        .iter()
+        .flat_map(|p| p.series.iter())
+        .flat_map(|s| s.t.iter().copied())
+        .filter(|t| t.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| {
+            (a.min(t), b.max(t))
+        });
+    if t0 < t1 {
+        (t0, t1)
+    } else {
+        (0.0, 1.0)
+    }
+}
+
+/// Under the last panel: the time axis label, then the note's lines.
+fn draw_footer(out: &mut String, layout: &Layout, panels_bottom: f64, note: &[String]) {
     let _ = writeln!(
         out,
         r#"<text class="xlabel" x="{:.1}" y="{:.1}" text-anchor="middle">t (s)</text>"#,
         LEFT + layout.plot_w / 2.0,
-        last_bottom + 34.0
+        panels_bottom + 34.0
     );
-    for (k, line) in note_lines(note).iter().enumerate() {
+    for (k, line) in note.iter().enumerate() {
         fitted_text(
-            &mut out,
+            out,
             "note",
-            (10.0, last_bottom + 54.0 + NOTE_LINE * k as f64, "start"),
+            (10.0, panels_bottom + 54.0 + NOTE_LINE * k as f64, "start"),
             (NOTE_SIZE, WIDTH - 20.0),
             line,
         );
     }
-    out.push_str("</svg>\n");
-    out
 }
 
 #[cfg(test)]

@@ -543,39 +543,46 @@ pub fn points_from_csv(text: &str) -> Result<(Vec<Axis>, Vec<Vec<f64>>), String>
     Ok((axes, points))
 }
 
-/// The sweep as JSON for another engine: the FMU, the settings, the axes and every point.
+/// The sweep as JSON for another engine (examples/sweep_dask.py): the FMU, the settings, the
+/// axes and every point.
+#[derive(serde::Serialize)]
+struct Plan<'a> {
+    fmu: String,
+    system: bool,
+    stop_time: f64,
+    step: f64,
+    tol_theta: f64,
+    tol_x: f64,
+    x_ref: f64,
+    /// An object whose keys keep the spec's order (the order the start values are set in).
+    #[serde(serialize_with = "ordered_map")]
+    fixed: &'a [(String, f64)],
+    axes: Vec<&'a str>,
+    points: Vec<Vec<f64>>,
+}
+
+fn ordered_map<S: serde::Serializer>(pairs: &&[(String, f64)], s: S) -> Result<S::Ok, S::Error> {
+    s.collect_map(pairs.iter().map(|(name, value)| (name, value)))
+}
+
+/// [`Plan`] as pretty-printed JSON.
 pub fn plan_json(spec: &Spec) -> String {
-    let number = |v: f64| format!("{v:?}");
-    let string = |s: &str| format!("\"{}\"", s.replace('\\', "\\\\").replace('"', "\\\""));
-    let fixed: Vec<String> = spec
-        .fixed
-        .iter()
-        .map(|(n, v)| format!("{}: {}", string(n), number(*v)))
-        .collect();
-    let axes: Vec<String> = spec.axes.iter().map(|a| string(&a.name)).collect();
-    let points: Vec<String> = spec
-        .points()
-        .iter()
-        .map(|p| {
-            format!(
-                "[{}]",
-                p.iter().map(|v| number(*v)).collect::<Vec<_>>().join(", ")
-            )
-        })
-        .collect();
-    format!(
-        "{{\n  \"fmu\": {},\n  \"system\": {},\n  \"stop_time\": {},\n  \"step\": {},\n  \"tol_theta\": {},\n  \"tol_x\": {},\n  \"x_ref\": {},\n  \"fixed\": {{{}}},\n  \"axes\": [{}],\n  \"points\": [\n    {}\n  ]\n}}\n",
-        string(&spec.fmu.to_string_lossy()),
-        spec.system,
-        number(spec.stop_time),
-        number(spec.step),
-        number(spec.tol_theta),
-        number(spec.tol_x),
-        number(spec.x_ref()),
-        fixed.join(", "),
-        axes.join(", "),
-        points.join(",\n    ")
-    )
+    let plan = Plan {
+        fmu: spec.fmu.to_string_lossy().into_owned(),
+        system: spec.system,
+        stop_time: spec.stop_time,
+        step: spec.step,
+        tol_theta: spec.tol_theta,
+        tol_x: spec.tol_x,
+        x_ref: spec.x_ref(),
+        fixed: &spec.fixed,
+        axes: spec.axes.iter().map(|a| a.name.as_str()).collect(),
+        points: spec.points(),
+    };
+    // Serializing plain numbers, strings and vectors into a String cannot fail.
+    let mut json = serde_json::to_string_pretty(&plan).expect("a plan is always serializable");
+    json.push('\n');
+    json
 }
 
 /// The built-in sweeps (the README's map is the first).
