@@ -80,6 +80,11 @@ impl RowSink for Table {
 ///
 /// The output is opened at the first row, so a run refused before it computes anything (a bad
 /// start value, an FMU that does not initialize) leaves an existing file as it was.
+///
+/// Hand-written rather than `csv::Writer`: a row is numbers, which never need quoting, and a
+/// row of 11 fields (the same ryu text) went out in 750-1200 ns here against 1300-1700 ns with
+/// the crate's writer (its per-field quoting scan; measured on a million rows, Dec 2026), the
+/// difference a third of `simulate`'s own cost per step (BENCHMARKS.md).
 pub struct CsvWriter<W: std::io::Write> {
     out: Option<W>,
     open: Box<dyn FnMut() -> std::io::Result<W>>,
@@ -238,6 +243,24 @@ fn push_number(out: &mut Vec<u8>, v: f64) {
     out.extend_from_slice(text.strip_suffix(b".0").unwrap_or(text));
 }
 
+/// The records of a CSV text, each with its line number (from 1), blank lines skipped: the
+/// reader of input tables and of sweep CSVs.
+///
+/// Hand-written rather than the `csv` crate's reader: input tables are often written by hand,
+/// as `time, "u"`, and the crate takes a quote after a space for data (the column would be named
+/// `"u"`, quotes included); a record here is one line, which every CSV these tools read is.
+pub fn records(text: &str) -> Result<Vec<(usize, Vec<String>)>, String> {
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| {
+            fields(l)
+                .map(|f| (i + 1, f))
+                .map_err(|e| format!("line {}: {e}", i + 1))
+        })
+        .collect()
+}
+
 /// Splits one CSV line into fields (double-quoted fields may contain commas and `""`).
 fn fields(line: &str) -> Result<Vec<String>, String> {
     let mut out = Vec::new();
@@ -300,24 +323,18 @@ impl InputTable {
     }
 
     pub fn parse(text: &str) -> Result<InputTable, String> {
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .filter(|(_, l)| !l.trim().is_empty());
+        let mut lines = records(text)?.into_iter();
         let (_, header) = lines.next().ok_or("the file is empty")?;
-        let header = fields(header).map_err(|e| format!("line 1: {e}"))?;
         if header.len() < 2 {
             return Err("the header needs a time column and at least one signal".into());
         }
         let names: Vec<String> = header[1..].to_vec();
         let mut times = Vec::new();
         let mut columns = vec![Vec::new(); names.len()];
-        for (i, line) in lines {
-            let row = fields(line).map_err(|e| format!("line {}: {e}", i + 1))?;
+        for (line, row) in lines {
             if row.len() != header.len() {
                 return Err(format!(
-                    "line {}: {} fields, the header has {}",
-                    i + 1,
+                    "line {line}: {} fields, the header has {}",
                     row.len(),
                     header.len()
                 ));
@@ -328,14 +345,13 @@ impl InputTable {
                     f.parse::<f64>()
                         .ok()
                         .filter(|v| v.is_finite())
-                        .ok_or_else(|| format!("line {}: \"{f}\" is not a finite number", i + 1))
+                        .ok_or_else(|| format!("line {line}: \"{f}\" is not a finite number"))
                 })
                 .collect::<Result<_, _>>()?;
             if let Some(&last) = times.last() {
                 if values[0] < last {
                     return Err(format!(
-                        "line {}: time {} is before the previous time {last}",
-                        i + 1,
+                        "line {line}: time {} is before the previous time {last}",
                         values[0]
                     ));
                 }
@@ -488,7 +504,8 @@ mod tests {
 
     #[test]
     fn reads_inputs_and_interpolates_like_fmpy() {
-        let table = InputTable::parse("\"time\",\"u\", v\n0,0,1\n1,2,1\n1,10,0\n2,10,0\n").unwrap();
+        let table =
+            InputTable::parse("\"time\",\"u\", v\r\n0,0,1\n\n1,2,1\n1,10,0\n2,10,0").unwrap();
         assert_eq!(table.names, vec!["u", "v"]);
         assert_eq!(table.value(0, -1.0, true), 0.0);
         assert_eq!(table.value(0, 0.5, true), 1.0);
@@ -500,5 +517,10 @@ mod tests {
         assert!(InputTable::parse("time,u\n1,abc\n").is_err());
         assert!(InputTable::parse("time,u\n1\n").is_err());
         assert!(InputTable::parse("").is_err());
+        // A space before a quoted name, as people write by hand.
+        let spaced = InputTable::parse("time, \"u\"\n0,1\n").unwrap();
+        assert_eq!(spaced.names, vec!["u"]);
+        let error = InputTable::parse("time,u\n0,1\n\n1,x\n").unwrap_err();
+        assert_eq!(error, "line 4: \"x\" is not a finite number");
     }
 }

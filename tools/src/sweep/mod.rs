@@ -427,37 +427,15 @@ fn quote(text: &str) -> String {
     format!("\"{}\"", text.replace('"', "\"\""))
 }
 
-/// The cells of one CSV line: separated by commas, each optionally in double quotes.
-fn cells(line: &str) -> Vec<String> {
-    let mut cells = vec![String::new()];
-    let (mut quoted, mut chars) = (false, line.chars().peekable());
-    while let Some(c) = chars.next() {
-        let cell = cells.last_mut().expect("one cell at least");
-        match (c, quoted) {
-            ('"', true) if chars.peek() == Some(&'"') => {
-                chars.next();
-                cell.push('"');
-            }
-            ('"', _) => quoted = !quoted,
-            (',', false) => cells.push(String::new()),
-            (c, _) => cell.push(c),
-        }
-    }
-    cells
-}
-
-/// A data line of a CSV text: its number (from 1) and its cells.
+/// A data line of a CSV text: its row number (the first line after the header is row 1) and
+/// its cells.
 type CsvRow = (usize, Vec<String>);
 
 /// The header and the data lines of a CSV text.
 fn csv_rows(text: &str) -> Result<(Vec<String>, Vec<CsvRow>), String> {
-    let mut lines = text.lines();
-    let header = cells(lines.next().ok_or("empty CSV")?);
-    let rows = lines
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty())
-        .map(|(k, l)| (k + 1, cells(l)))
-        .collect();
+    let mut records = crate::master::csv::records(text)?.into_iter();
+    let (_, header) = records.next().ok_or("empty CSV")?;
+    let rows = records.map(|(line, cells)| (line - 1, cells)).collect();
     Ok((header, rows))
 }
 
