@@ -83,8 +83,8 @@ impl RowSink for Table {
 ///
 /// Hand-written rather than `csv::Writer`: a row is numbers, which never need quoting, and a
 /// row of 11 fields (the same ryu text) went out in 750-1200 ns here against 1300-1700 ns with
-/// the crate's writer (its per-field quoting scan; measured on a million rows, Dec 2026), the
-/// difference a third of `simulate`'s own cost per step (BENCHMARKS.md).
+/// the crate's writer (its per-field quoting scan; a million rows, Dec 2026): some 400 ns more
+/// per step, against `simulate`'s own cost of 749 ns/step (BENCHMARKS.md, every output written).
 pub struct CsvWriter<W: std::io::Write> {
     out: Option<W>,
     open: Box<dyn FnMut() -> std::io::Result<W>>,
