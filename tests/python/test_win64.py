@@ -6,6 +6,9 @@
 (b) The project's own master cross-compiled as pendulum-fmu.exe runs every .fmu and the .ssp
     under wine: its CSVs must equal the linux64 master's (times, rows and exit status exactly;
     values to a few ulp, since the C runtimes' sin/cos may differ in the last bit).
+(c) pendulum-fmu.exe on an FMU that is not ours (tools/tests/foreign/Counter.c, built for both
+    platforms): its logger shim (tools/src/master/logger.c, built by mingw-w64) formats the
+    FMU's printf-style messages as the linux64 master does.
 
 Wine 8.0 lacks bcryptprimitives.dll (Windows 10+ has it; Rust's std imports ProcessPrng from it):
 a test-only shim (tests/windows/bcryptprimitives_shim.c) is put beside the test executables, never
@@ -28,6 +31,7 @@ from fmu_helpers import MODELS, REPO_ROOT
 FMU_DIR = REPO_ROOT / "target" / "fmu"
 NATIVE_MASTER = REPO_ROOT / "target" / "release" / "pendulum-fmu"
 SOURCES = REPO_ROOT / "tests" / "windows"
+FOREIGN = REPO_ROOT / "tools" / "tests" / "foreign"
 # System DLLs of Windows 10+ (and the mingw C runtime msvcrt.dll, part of Windows).
 SYSTEM_DLLS = {"kernel32.dll", "ntdll.dll", "msvcrt.dll", "bcryptprimitives.dll", "userenv.dll",
                "ws2_32.dll", "advapi32.dll", "api-ms-win-core-synch-l1-2-0.dll"}
@@ -174,6 +178,38 @@ def test_simulate_exe_under_wine_writes_the_csv_of_the_linux64_master(case, wind
     assert linux.returncode == (1 if case == "figure8" else 0), linux.stderr
     assert len(linux_csv.read_text().splitlines()) > 100
     assert_equal_to_a_few_ulp(windows_csv, linux_csv, diverged=case == "figure8")
+
+
+@pytest.fixture(scope="session")
+def counter_fmu(tmp_path_factory):
+    """The foreign Counter FMU with a linux64 (gcc) and a win64 (mingw-w64) binary."""
+    folder = tmp_path_factory.mktemp("counter")
+    so, dll, fmu = folder / "Counter.so", folder / "Counter.dll", folder / "Counter.fmu"
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O1", "-o", so, FOREIGN / "Counter.c"], check=True)
+    subprocess.run([tool("x86_64-w64-mingw32-gcc"), "-shared", "-O1", "-o", dll, FOREIGN / "Counter.c"],
+                   check=True)
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.write(FOREIGN / "modelDescription.xml", "modelDescription.xml")
+        z.write(so, "binaries/linux64/Counter.so")
+        z.write(dll, "binaries/win64/Counter.dll")
+    return fmu
+
+
+@pytest.mark.parametrize("settings, message", [
+    # %d %s %g %.2f %zu %lld and a literal %: C99 formats, which msvcrt's own vsnprintf lacks.
+    (["fail_at=3"], "step 3 of Counter failed at t = 0.5 (k = 2.00, 100%, 64 bytes, 1099511627776)"),
+    # Longer than the shim's first buffer (512 bytes): formatted again into one of its length.
+    (["fail_at=2", "fatal=true"], "step 2 is fatal:" + " " * 3000 + " end"),
+])
+def test_simulate_exe_formats_a_foreign_fmus_messages_as_the_linux64_master(
+        settings, message, counter_fmu, windows_bin, wine):
+    args = [arg for setting in settings for arg in ("--set", setting)]
+    linux = subprocess.run([NATIVE_MASTER, "simulate", counter_fmu, *args], capture_output=True, text=True,
+                           timeout=60)
+    windows = wine(windows_bin / "pendulum-fmu.exe", "simulate", windows_path(counter_fmu), *args, check=False)
+    assert linux.returncode == windows.returncode == 1, windows.stderr
+    assert message in linux.stderr, linux.stderr
+    assert message in windows.stderr, windows.stderr
 
 
 # The DLL takes sin, cos, exp, pow and _hypot from the C runtime (msvcrt.dll; under wine, wine's),
