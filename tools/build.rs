@@ -9,5 +9,5 @@ fn main() {
         .warnings(true)
         .extra_warnings(true)
         .warnings_into_errors(true)
-        .compile("pendulum_master_logger");
+        .compile("fmi_master_logger");
 }

@@ -490,8 +490,8 @@ unsafe fn c_str(s: *const c_char) -> String {
 
 extern "C" {
     /// The logger given to FMUs (src/master/logger.c): formats the message with its arguments
-    /// (`vsnprintf`) and passes the finished string to [`pendulum_master_log`].
-    fn pendulum_master_logger(
+    /// (`vsnprintf`) and passes the finished string to [`fmi_master_log`].
+    fn fmi_master_logger(
         env: fmi2ComponentEnvironment,
         instance_name: fmi2String,
         status: fmi2Status,
@@ -501,9 +501,9 @@ extern "C" {
     );
 }
 
-/// Records one formatted message (called by the C shim `pendulum_master_logger` only).
+/// Records one formatted message (called by the C shim `fmi_master_logger` only).
 #[no_mangle]
-extern "C" fn pendulum_master_log(
+extern "C" fn fmi_master_log(
     env: fmi2ComponentEnvironment,
     instance_name: fmi2String,
     status: fmi2Status,
@@ -628,7 +628,7 @@ impl<'a> Instance<'a> {
         let env = &*sink as *const LogSink as *mut c_void;
         lock(live_sinks()).insert(env as usize);
         let callbacks = Box::new(fmi2CallbackFunctions {
-            logger: Some(pendulum_master_logger),
+            logger: Some(fmi_master_logger),
             allocateMemory: Some(calloc_cb),
             freeMemory: Some(free_cb),
             stepFinished: None,
