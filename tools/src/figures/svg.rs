@@ -359,7 +359,8 @@ fn note_lines(note: Option<&str>) -> Vec<String> {
 /// Hand-written rather than drawn with a plotting library (issue 12 suggested `plotters` with
 /// its SVG backend): the tests read the plots back, each curve a `<polyline class="series"
 /// data-series=NAME>` and each tick a classed `<text>`, which a library's output does not mark;
-/// and what is drawn here (stacked panels, ticks, a legend, a log panel) is about 200 lines.
+/// and what is drawn here (stacked panels, ticks, a legend, a log panel) is this file's 350
+/// lines of code.
 pub fn plot(title: &str, panels: &[Panel], note: Option<&str>) -> String {
     let n = panels.len().max(1) as f64;
     let note = note_lines(note);
