@@ -31,7 +31,7 @@ def test_the_workspace_is_the_fmu_runtime_and_the_tools():
 
 def test_the_fmu_runtime_depends_on_its_maths_only():
     runtime = workspace_packages()["pendulum-fmu"]
-    assert dependencies(runtime) == {"nalgebra"}
+    assert dependencies(runtime) == {"nalgebra", "libm"}
     kinds = {target["name"]: target["crate_types"] for target in runtime["targets"]
              if "lib" in target["kind"] or "cdylib" in target["kind"]}
     assert kinds == {"pendulum_fmu": ["cdylib", "rlib"]}

@@ -7,11 +7,15 @@
 use super::Platform;
 
 /// Licence files of every FMU (the README lists what each one covers).
-const COMMON: [(&str, &str); 2] = [
+const COMMON: [(&str, &str); 3] = [
     ("MIT.txt", include_str!("../../../licenses/MIT.txt")),
     (
         "Apache-2.0.txt",
         include_str!("../../../licenses/Apache-2.0.txt"),
+    ),
+    (
+        "MIT-libm.txt",
+        include_str!("../../../licenses/MIT-libm.txt"),
     ),
 ];
 
