@@ -619,7 +619,7 @@ fn emit_module(code: &mut String, d: &Description, guid: &str, xml_name: &str, f
     w(
         code,
         format!(
-            "pub mod {m} {{\n    #![allow(non_snake_case, non_upper_case_globals, dead_code, unused_variables, clippy::match_single_binding)]\n"
+            "pub mod {m} {{\n    #![allow(non_snake_case, non_upper_case_globals, dead_code, unused_variables, clippy::match_single_binding, clippy::approx_constant)]\n"
         ),
     );
     w(code, "    use crate::fmi2::variables::{Causality, Initial, ModelInfo, VariableInfo, VariableKind, Variability};\n\n".into());
