@@ -128,7 +128,13 @@ fn model_description_agrees_with_the_generated_code() {
         }
         let default = tags(xml, "DefaultExperiment");
         assert_eq!(attribute(default[0], "startTime").as_deref(), Some("0"));
-        assert_eq!(attribute(default[0], "stopTime").as_deref(), Some("10"));
+        // The issues' experiments: 10 s for the paper's, 20 s for a swing-up from hanging.
+        let stop = if model.identifier().contains("SwingUp") {
+            "20"
+        } else {
+            "10"
+        };
+        assert_eq!(attribute(default[0], "stopTime").as_deref(), Some(stop));
         assert_eq!(attribute(default[0], "stepSize").as_deref(), Some("0.01"));
     }
     // The named constants agree with the XML.
@@ -238,7 +244,11 @@ fn start_values_read_back_in_initialization_mode() {
         let fmu = Fmu::new(model);
         assert_eq!(fmu.setup(0.0, Some(10.0)), fmi2OK);
         assert_eq!(fmu.enter_init(), fmi2OK);
-        let vars = model.variables();
+        let vars: Vec<_> = model
+            .variables()
+            .into_iter()
+            .filter(|v| v.is_real())
+            .collect();
         let vrs: Vec<u32> = vars.iter().map(|v| v.value_reference).collect();
         let (status, values) = fmu.get_reals(&vrs);
         assert_eq!(status, fmi2OK, "{model:?}: {:?}", fmu.records());

@@ -842,7 +842,7 @@ fn outputs(fmu: &Fmu) -> Vec<u64> {
         .model
         .variables()
         .iter()
-        .filter(|v| v.causality == "output")
+        .filter(|v| v.causality == "output" && v.is_real())
         .map(|v| v.value_reference)
         .collect();
     let (status, values) = fmu.get_reals(&vrs);

@@ -209,7 +209,11 @@ fn setup_experiment_checks_its_arguments() {
 fn error_state_and_reset() {
     for model in MODELS {
         let fmu = Fmu::new(model);
-        let vars = model.variables();
+        let vars: Vec<_> = model
+            .variables()
+            .into_iter()
+            .filter(|v| v.is_real())
+            .collect();
         // Change every start value that may be changed before initialization.
         let mut changes = Vec::new();
         for v in &vars {

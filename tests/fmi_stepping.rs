@@ -332,6 +332,12 @@ const INVALID: &[(&str, f64)] = &[
     ("terminal_weight", -1.0),
     ("h_riccati", 0.0),
     ("h_riccati", -0.001),
+    ("k_energy", -1.0),
+    ("a_max", -1.0),
+    ("k_x", -1.0),
+    ("k_x_dot", -1.0),
+    ("theta_catch", 0.0),
+    ("F_max", 0.0),
 ];
 
 fn has(model: Model, name: &str) -> bool {
@@ -377,7 +383,7 @@ fn invalid_parameters_are_refused_naming_the_parameter() {
             let calculated: Vec<_> = model
                 .variables()
                 .into_iter()
-                .filter(|v| v.start.is_none())
+                .filter(|v| v.start.is_none() && v.is_real())
                 .collect();
             let mut refused_early = false;
             for v in &calculated {
@@ -414,10 +420,11 @@ fn invalid_parameters_are_refused_naming_the_parameter() {
             assert_eq!(fmu.do_step(0.0, 0.01), fmi2OK, "{what}: after reset");
         }
     }
-    // 10 plant cases on each model, 2 for h (plant models), 10 design cases (controller models).
+    // 10 plant cases on each model, 2 for h (plant models), 10 design cases (LQR models), 6 of
+    // them (no finite horizon) and 6 swing-up cases (swing-up models).
     assert_eq!(
         checked,
-        12 + 20 + 22,
+        12 + 20 + 22 + 2 * (10 + 6 + 6) + 2,
         "every rule is checked on every model that has the parameter"
     );
 }

@@ -612,6 +612,14 @@ pub struct XmlVariable {
     pub variability: String,
     pub initial: Option<String>,
     pub start: Option<f64>,
+    /// The type element: `Real`, or `Integer` (a swing-up's `mode`).
+    pub kind: String,
+}
+
+impl XmlVariable {
+    pub fn is_real(&self) -> bool {
+        self.kind == "Real"
+    }
 }
 
 /// The value of `name="..."` inside one tag's text (attribute names are matched whole).
@@ -649,12 +657,16 @@ pub fn xml_variables(xml: &str) -> Vec<XmlVariable> {
             + i;
         let block = &rest[i..block_end];
         let head = tags(block, "ScalarVariable")[0];
-        let real = tags(block, "Real");
+        let typed: Vec<(&str, &str)> = ["Real", "Integer"]
+            .into_iter()
+            .flat_map(|kind| tags(block, kind).into_iter().map(move |t| (kind, t)))
+            .collect();
         assert_eq!(
-            real.len(),
+            typed.len(),
             1,
-            "every variable of these FMUs is a Real: {block}"
+            "every variable of these FMUs is a Real or an Integer: {block}"
         );
+        let (kind, element) = typed[0];
         out.push(XmlVariable {
             name: attribute(head, "name").expect("name"),
             value_reference: attribute(head, "valueReference")
@@ -664,7 +676,8 @@ pub fn xml_variables(xml: &str) -> Vec<XmlVariable> {
             causality: attribute(head, "causality").unwrap_or_else(|| "local".into()),
             variability: attribute(head, "variability").unwrap_or_else(|| "continuous".into()),
             initial: attribute(head, "initial"),
-            start: attribute(real[0], "start").map(|s| s.parse().expect("start is a number")),
+            start: attribute(element, "start").map(|s| s.parse().expect("start is a number")),
+            kind: kind.to_string(),
         });
         rest = &rest[block_end..];
     }

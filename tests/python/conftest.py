@@ -79,13 +79,26 @@ def closed_loop_fmu(_unzip_root):
 
 
 @pytest.fixture(scope="session")
-def all_fmus(plant_fmu, controller_fmu, closed_loop_fmu):
-    return {f.name: f for f in (plant_fmu, controller_fmu, closed_loop_fmu)}
+def swing_up_fmu(_unzip_root):
+    """InvertedPendulumSwingUp.fmu"""
+    return _load("InvertedPendulumSwingUp", _unzip_root)
+
+
+@pytest.fixture(scope="session")
+def swing_up_controller_fmu(_unzip_root):
+    """SwingUpController.fmu"""
+    return _load("SwingUpController", _unzip_root)
+
+
+@pytest.fixture(scope="session")
+def all_fmus(_unzip_root):
+    """Every model of modelDescription/, by name."""
+    return {name: _load(name, _unzip_root) for name in MODELS}
 
 
 @pytest.fixture(params=MODELS)
 def any_fmu(request, all_fmus):
-    """Each of the three FMUs in turn."""
+    """Each FMU in turn."""
     return all_fmus[request.param]
 
 

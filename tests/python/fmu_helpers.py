@@ -128,7 +128,12 @@ class Instance:
             self.slave.setReal([self.vr[n] for n in names], [float(values[n]) for n in names])
 
     def get(self, *names):
-        return self.slave.getReal([self.vr[n] for n in names])
+        """The values of `names` (Reals, and Integers such as a mode, as numbers), in order."""
+        integers = {v.name for v in self.md.modelVariables if v.type == "Integer"}
+        if not integers.intersection(names):
+            return self.slave.getReal([self.vr[n] for n in names])
+        return [float(self.slave.getInteger([self.vr[n]])[0]) if n in integers
+                else self.slave.getReal([self.vr[n]])[0] for n in names]
 
     def get1(self, name):
         return self.get(name)[0]

@@ -82,7 +82,8 @@ def test_fmpy_command_line_simulates_each_fmu_as_it_is(model, tmp_path):
     lines = out.read_text().strip().splitlines()
     assert lines[0].startswith('"time"')
     last_time = float(lines[-1].split(",")[0])
-    assert abs(last_time - 10.0) < 1e-9  # the DefaultExperiment's stop time
+    stop = 20.0 if "SwingUp" in model else 10.0  # the DefaultExperiment's stop time
+    assert abs(last_time - stop) < 1e-9
     assert "nan" not in out.read_text().lower()
 
 

@@ -54,6 +54,22 @@ OPERATING_POINTS = {
         {**FRICTION, **FINITE_HORIZON, "x": 0.1, "x_dot": -0.2, "theta": 0.05, "theta_dot": 0.1, "x_ref": 0.3},
     ],
     "InvertedPendulumLqr": [{}, {**FRICTION, **FINITE_HORIZON, **START, "F_disturbance": 0.5, "x_ref": 0.3}],
+    # The swing-up's dependencies show in different modes: swinging just outside theta_catch (so
+    # that bumping it catches), balancing just inside (so that bumping theta releases), the
+    # energy term saturated (a_max), the force clamped (F_max).
+    "SwingUpController": [
+        {**FRICTION, **{"x": 0.1, "x_dot": -0.2, "theta": 0.31, "theta_dot": 0.5, "x_ref": 0.3}},
+        {**FRICTION, **{"x": 0.1, "x_dot": -0.2, "theta": 0.28, "theta_dot": 0.2, "x_ref": 0.3}},
+        {**FRICTION, **{"x": 0.1, "x_dot": -0.2, "theta": 2.5, "theta_dot": 1.0, "a_max": 0.5}},
+        {"theta": 2.5, "theta_dot": 1.0, "F_max": 0.05},
+    ],
+    "InvertedPendulumSwingUp": [
+        {},
+        {**FRICTION, **START, "theta_start": 0.31, "theta_dot_start": 0.5, "F_disturbance": 0.5, "x_ref": 0.3},
+        {**FRICTION, **START, "theta_start": 0.28, "F_disturbance": 0.5, "x_ref": 0.3},
+        {**FRICTION, **START, "theta_start": 2.5, "theta_dot_start": 1.0, "a_max": 0.5},
+        {"F_max": 0.05},
+    ],
 }
 # After initialization the unknowns are read at this time (inside the finite horizon, and between
 # two grid points of the gain table, where its interpolation has a slope: the central differences

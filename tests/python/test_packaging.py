@@ -68,6 +68,32 @@ EXPECTED = {
         **TIME,
     },
 }
+# Issue 14's swing-up: the infinite-horizon LQR's weights, the law's parameters, the mode, the
+# energy relative to upright and the three event indicators.
+SWING_UP_PARAMS = {**{k: v for k, v in LQR_PARAMS.items() if k.startswith(("q_", "r"))},
+                   "k_energy": 5.0, "a_max": 8.0, "k_x": 0.5, "k_x_dot": 1.0, "theta_catch": 0.3,
+                   "theta_release": 0.6, "F_max": 10.0}
+SWING_UP_OUTPUTS = {"F": ("output", "continuous", "calculated", None),
+                    "E_swing": ("output", "continuous", "calculated", None),
+                    **{k: ("output", "continuous", "calculated", None) for k in GAINS},
+                    "mode": ("output", "discrete", "calculated", None)}
+INDICATORS = {f"indicator_{k}": ("local", "continuous", "calculated", None) for k in ("catch", "release", "pump")}
+EXPECTED["SwingUpController"] = {
+    **{k: ("parameter", "fixed", "exact", v) for k, v in {**PLANT_PARAMS, **SWING_UP_PARAMS}.items()},
+    **{k: ("input", "continuous", None, 0.0) for k in ("x", "x_dot", "theta", "theta_dot", "x_ref")},
+    **SWING_UP_OUTPUTS, **INDICATORS, **TIME,
+}
+EXPECTED["InvertedPendulumSwingUp"] = {
+    **{k: ("parameter", "fixed", "exact", v) for k, v in {**PLANT_PARAMS, **SWING_UP_PARAMS}.items()},
+    "h": ("parameter", "fixed", "exact", 0.001),
+    "F_disturbance": ("input", "continuous", None, 0.0),
+    "x_ref": ("input", "continuous", None, 0.0),
+    **{k: ("output", "continuous", "exact", v) for k, v in {"x": 0.0, "x_dot": 0.0, "theta": math.pi, "theta_dot": 0.0}.items()},
+    "E": ("output", "continuous", "calculated", None),
+    **SWING_UP_OUTPUTS, **DERIVATIVES, **INDICATORS,
+    **start_parameters({"x": 0.0, "x_dot": 0.0, "theta": math.pi, "theta_dot": 0.0}),
+    **TIME,
+}
 
 def test_validate_fmu_reports_no_problem(any_fmu):
     problems = validate_fmu(any_fmu.path)
@@ -89,7 +115,7 @@ def test_model_description_variables(any_fmu):
     assert len(set(vrs)) == len(vrs), "value references must be unique"
     for name, (causality, variability, initial, start) in expected.items():
         v = got[name]
-        assert v.type == "Real", name
+        assert v.type == ("Integer" if name == "mode" else "Real"), name
         assert v.causality == causality, name
         assert v.variability == variability, name
         if initial is not None:
@@ -141,7 +167,8 @@ def test_start_parameters_are_appended_and_described_like_their_state(model, all
 
 # The value reference of the independent variable: after every other variable (appended last,
 # nothing renumbered).
-TIME_VR = {"InvertedPendulum": 22, "LqrController": 25, "InvertedPendulumLqr": 36}
+TIME_VR = {"InvertedPendulum": 22, "LqrController": 25, "InvertedPendulumLqr": 36,
+           "SwingUpController": 34, "InvertedPendulumSwingUp": 45}
 
 
 def test_time_is_appended_last_as_the_one_independent_variable(any_fmu):
@@ -157,7 +184,8 @@ def test_default_experiment(any_fmu):
     de = any_fmu.md.defaultExperiment
     assert de is not None
     assert float(de.startTime) == 0.0
-    assert float(de.stopTime) == 10.0
+    # The paper's 10 s; 20 s for a swing-up from hanging (issue 14).
+    assert float(de.stopTime) == (20.0 if "SwingUp" in any_fmu.name else 10.0)
     assert float(de.stepSize) == 0.01
 
 
@@ -165,7 +193,7 @@ def test_each_fmu_has_its_own_guid(all_fmus):
     guids = {name: f.md.guid for name, f in all_fmus.items()}
     for name, guid in guids.items():
         assert guid and "@GUID@" not in guid, (name, guid)
-    assert len(set(guids.values())) == 3, guids
+    assert len(set(guids.values())) == len(guids), guids
 
 
 def test_packaged_description_matches_source_of_truth(any_fmu, tmp_path):
