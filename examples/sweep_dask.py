@@ -83,6 +83,11 @@ def cell(value):
     return repr(value)
 
 
+def wrap(theta):
+    """The angle from upright in [-pi, pi]: a pendulum upright after a full turn is balanced."""
+    return theta - 2 * math.pi * round(theta / (2 * math.pi))
+
+
 def row_text(point, outcome, t_end, x_end, theta_end, message):
     """A CSV row as the Rust sweep writes it."""
     return ",".join([cell(v) for v in point] + [outcome] + [cell(v) for v in (t_end, x_end, theta_end, message)])
@@ -143,7 +148,7 @@ def fmpy_run(fmu, settings, point, model_description=None):
     # fmpy ends a run early when a step is discarded with terminated = true (diverged).
     if not math.isclose(t_end, stop, rel_tol=0, abs_tol=1e-9 * max(1.0, stop)):
         outcome = "diverged"
-    elif abs(theta_end) < settings["tol_theta"] and abs(x_end - settings["x_ref"]) < settings["tol_x"]:
+    elif abs(wrap(theta_end)) < settings["tol_theta"] and abs(x_end - settings["x_ref"]) < settings["tol_x"]:
         outcome = "balanced"
     else:
         outcome = "fell"

@@ -38,9 +38,10 @@ pub struct SweepArgs {
     /// one point per row (how a Dask worker runs its chunk of a plan).
     #[arg(long, value_name = "CSV")]
     pub points: Option<PathBuf>,
-    /// Stop time of every run (start time 0).
-    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
-    pub stop_time: f64,
+    /// Stop time of every run (start time 0; default 10 s, or the preset's: 20 s for swing_up
+    /// and roa_wide).
+    #[arg(long, allow_negative_numbers = true)]
+    pub stop_time: Option<f64>,
     /// Communication step.
     #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
     pub step: f64,
@@ -120,6 +121,9 @@ fn check_options(args: &SweepArgs) -> Result<(), String> {
     Ok(())
 }
 
+/// The stop time of a sweep that names none (a preset may have its own).
+const DEFAULT_STOP_TIME: f64 = 10.0;
+
 /// The sweep the options describe (not yet checked against the FMU).
 fn spec_of(args: &SweepArgs) -> Result<Spec, String> {
     check_options(args)?;
@@ -130,7 +134,7 @@ fn spec_of(args: &SweepArgs) -> Result<Spec, String> {
             system: false,
             axes: Vec::new(),
             fixed: Vec::new(),
-            stop_time: args.stop_time,
+            stop_time: DEFAULT_STOP_TIME,
             step: args.step,
             tol_theta: args.tol_theta,
             tol_x: args.tol_x,
@@ -164,8 +168,8 @@ fn spec_of(args: &SweepArgs) -> Result<Spec, String> {
         spec.fixed.retain(|(n, _)| *n != name);
         spec.fixed.push((name, value));
     }
-    (spec.stop_time, spec.step, spec.tol_theta, spec.tol_x) =
-        (args.stop_time, args.step, args.tol_theta, args.tol_x);
+    (spec.step, spec.tol_theta, spec.tol_x) = (args.step, args.tol_theta, args.tol_x);
+    spec.stop_time = args.stop_time.unwrap_or(spec.stop_time);
     spec.samples = args.samples.map(|n| (n, args.seed));
     if args.map.is_some() && args.from_csv.is_none() && spec.axes.len() != 2 {
         return Err(format!(

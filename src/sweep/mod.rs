@@ -12,6 +12,7 @@ pub mod map;
 pub mod readme;
 
 use crate::master::{simulate_loaded, Connection, Fmu, Options, System};
+use std::f64::consts::{PI, TAU};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -77,7 +78,8 @@ pub struct Spec {
     pub stop_time: f64,
     /// Communication step.
     pub step: f64,
-    /// Balanced means |theta| < tol_theta and |x - x_ref| < tol_x at the end.
+    /// Balanced means |wrap(theta)| < tol_theta and |x - x_ref| < tol_x at the end (upright
+    /// after a full turn is balanced).
     pub tol_theta: f64,
     pub tol_x: f64,
     /// Instead of the grid: this many points drawn uniformly within the axes' ranges.
@@ -271,7 +273,7 @@ fn run_point(
         Outcome::Refused
     } else if !message.is_empty() {
         Outcome::Diverged
-    } else if theta_end.abs() < spec.tol_theta && (x_end - spec.x_ref()).abs() < spec.tol_x {
+    } else if wrap(theta_end).abs() < spec.tol_theta && (x_end - spec.x_ref()).abs() < spec.tol_x {
         Outcome::Balanced
     } else {
         Outcome::Fell
@@ -284,6 +286,12 @@ fn run_point(
         theta_end,
         message,
     }
+}
+
+/// `theta - 2 pi round(theta / (2 pi))`: the angle from upright in `[-pi, pi]`, which the
+/// classification looks at (docs/model.md, "Swing-up").
+fn wrap(theta: f64) -> f64 {
+    theta - TAU * (theta / TAU).round()
 }
 
 /// The FMUs of a sweep, unpacked and loaded once.
@@ -627,9 +635,22 @@ pub fn preset(name: &str, fmu_dir: &Path, grid: usize) -> Result<Spec, String> {
                 ["plant.x", "plant.x_dot", "plant.theta_dot"].iter().map(|n| (n.to_string(), 0.0)).collect(),
             )
         },
+        // The swing-up from every angle and rate of issue 14 (20 s), and the paper's LQR alone on
+        // the same axes and time.
+        "swing_up" | "roa_wide" => {
+            let fmu = if name == "swing_up" { "InvertedPendulumSwingUp.fmu" } else { "InvertedPendulumLqr.fmu" };
+            Spec {
+                fmu: fmu_dir.join(fmu),
+                stop_time: 20.0,
+                ..base(
+                    vec![Axis::linspace("theta", -PI, PI, grid), Axis::linspace("theta_dot", -10.0, 10.0, grid)],
+                    start(true),
+                )
+            }
+        }
         other => {
             return Err(format!(
-                "unknown preset \"{other}\": the presets are roa, q_theta, r, pivot_friction, cart_friction, sampled"
+                "unknown preset \"{other}\": the presets are roa, q_theta, r, pivot_friction, cart_friction, sampled, swing_up, roa_wide"
             ))
         }
     })

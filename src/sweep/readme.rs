@@ -8,7 +8,7 @@ use crate::figures::readme::{rewrite_blocks, wrap};
 use crate::figures::svg::label;
 
 /// The presets the README states results of.
-pub const PRESETS: &[&str] = &["roa", "sampled"];
+pub const PRESETS: &[&str] = &["roa", "sampled", "swing_up", "roa_wide"];
 
 /// The runs of one value of the vertical axis, ordered by the horizontal one, as
 /// (horizontal value, outcome).
@@ -101,6 +101,31 @@ fn roa(spec: &Spec, runs: &[Run]) -> Option<String> {
     Some(text)
 }
 
+/// The `swing_up` and `roa_wide` maps: the counts, the balanced share and the marked start's
+/// outcome.
+fn counts(spec: &Spec, runs: &[Run]) -> Option<String> {
+    let (xs, ys) = (values(runs, 0), values(runs, 1));
+    let balanced = count(runs, Outcome::Balanced);
+    let mut text = format!(
+        "Of its {} × {} starts, {} ({:.1} %) are balanced at t = {} s, {} fell and {} diverged.",
+        xs.len(),
+        ys.len(),
+        balanced,
+        100.0 * balanced as f64 / runs.len().max(1) as f64,
+        label(spec.stop_time),
+        count(runs, Outcome::Fell),
+        count(runs, Outcome::Diverged),
+    );
+    if let Some(fell) = runs.iter().find(|r| r.outcome != Outcome::Balanced) {
+        text += &format!(
+            " The first one not balanced starts at theta0 = {} rad, theta_dot0 = {} rad/s.",
+            label(fell.point[0]),
+            label(fell.point[1])
+        );
+    }
+    Some(text)
+}
+
 /// The `sampled` map: the largest communication step up to which the region from rest is that of
 /// the finest step, and what is left of it at the coarsest.
 fn sampled(runs: &[Run]) -> Option<String> {
@@ -149,6 +174,7 @@ pub fn block(preset: &str, spec: &Spec, runs: &[Run]) -> Option<String> {
     let text = match preset {
         "roa" => roa(spec, runs)?,
         "sampled" => sampled(runs)?,
+        "swing_up" | "roa_wide" => counts(spec, runs)?,
         _ => return None,
     };
     Some(wrap(&text, 100))

@@ -6,6 +6,7 @@ mistake is refused before anything runs, with `simulate`'s message."""
 import csv
 import importlib.util
 import json
+import math
 import re
 import runpy
 import subprocess
@@ -216,7 +217,7 @@ def fresh_maps(tmp_path_factory):
     readme = (ROOT / "README.md").read_text()
     (d / "README.md").write_text(readme)
     commands = re.findall(r"^cargo run --release -- (sweep .*--readme README\.md)", readme, re.M)
-    assert len(commands) == 2, commands
+    assert len(commands) == 4, commands
     for command in commands:
         args = command.split("#")[0].replace("docs/", f"{d}/").replace("README.md", str(d / "README.md")).split()
         run = subprocess.run([str(CLI), *args, "--fmu-dir", str(ROOT / "target" / "fmu"), "--output", str(d / "sweep.csv")],
@@ -227,12 +228,37 @@ def fresh_maps(tmp_path_factory):
 
 def test_readme_sweep_numbers_are_those_of_a_fresh_run(fresh_maps):
     committed = (ROOT / "README.md").read_text()
-    assert sorted(re.findall(r"^<!-- sweep:(\w+) -->$", committed, re.M)) == ["roa", "sampled"]
+    assert sorted(re.findall(r"^<!-- sweep:(\w+) -->$", committed, re.M)) == ["roa", "roa_wide", "sampled", "swing_up"]
     assert (fresh_maps / "README.md").read_text() == committed, \
         "the README's sweep numbers are stale: run its `sweep ... --readme README.md` commands"
 
 
-@pytest.mark.parametrize("name", ["roa", "sampled"])
+def test_the_swing_up_balances_at_least_99_percent_of_every_start():
+    """Issue 14: the README's swing_up block (checked against a fresh run above) over theta0 in
+    [-pi, pi] x theta_dot0 in [-10, 10], 20 s."""
+    block = re.search(r"<!-- sweep:swing_up -->\n(.*?)<!-- /sweep:swing_up -->", (ROOT / "README.md").read_text(), re.S)
+    balanced, total = re.search(r"(\d+) \([\d.]+ %\) are balanced", block[1])[1], 41 * 41
+    assert int(balanced) >= 0.99 * total, block[1]
+
+
+def test_upright_after_a_full_turn_is_balanced(tmp_path):
+    """The classification wraps the angle: the swing-up balances at theta = 2 pi from a start one
+    turn on (it wraps the angle too; the LQR alone does not, and unwinds or diverges), both from
+    inside the catch angle and from far out."""
+    swing_up = ROOT / "target" / "fmu" / "InvertedPendulumSwingUp.fmu"
+    for theta in (2 * math.pi + 0.2, 2 * math.pi + 2):
+        _, runs = sweep(tmp_path, "--fmu", str(swing_up), "--vary", f"theta={theta}:{theta}:1", "--stop-time", "20",
+                        name="turn.csv")
+        assert [o for _, o in runs] == ["balanced"], (theta, runs)
+        with open(tmp_path / "turn.csv") as f:
+            theta_end = float(next(csv.DictReader(f))["theta_end"])
+        # Upright a whole number of turns on (2 pi, or 4 pi after swinging over): the state itself
+        # is not wrapped.
+        turns = round(theta_end / (2 * math.pi))
+        assert turns >= 1 and abs(theta_end - 2 * math.pi * turns) < 0.05, theta_end
+
+
+@pytest.mark.parametrize("name", ["roa", "sampled", "swing_up", "roa_wide"])
 def test_docs_maps_are_those_of_a_fresh_run(fresh_maps, name):
     assert (ROOT / "docs" / f"{name}.svg").read_text() == (fresh_maps / f"{name}.svg").read_text(), \
         f"docs/{name}.svg is stale: run the README's `sweep --preset {name}` command"
