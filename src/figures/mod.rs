@@ -11,6 +11,7 @@
 pub mod cross_check;
 pub mod readme;
 pub mod svg;
+pub mod swing_up;
 
 use crate::master::{self, Options, System, Table};
 use std::path::{Path, PathBuf};
@@ -429,6 +430,10 @@ pub fn write_all(
         ));
         runs.push((figure, run));
     }
+    let swing_up_runs = swing_up::swing_up_runs(fmu_dir)?;
+    for run in &swing_up_runs {
+        files.push((out.join(format!("{}.svg", run.name)), swing_up::svg(run)));
+    }
     let comparison = cosim_comparison(fmu_dir)?;
     files.push((out.join("cosim_error.svg"), cosim_svg(&comparison)));
     let table = cosim_table(&comparison.rows);
@@ -443,8 +448,10 @@ pub fn write_all(
     if let Some(path) = readme {
         let text = std::fs::read_to_string(path)
             .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-        let text = readme::rewrite(&text, &readme::blocks(&runs, &table))
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut blocks = readme::blocks(&runs, &table);
+        blocks.push(("swing_up".into(), swing_up::block(&swing_up_runs)));
+        let text =
+            readme::rewrite(&text, &blocks).map_err(|e| format!("{}: {e}", path.display()))?;
         files.push((path.to_path_buf(), text));
     }
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;

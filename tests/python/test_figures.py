@@ -197,12 +197,12 @@ def test_readme_numbers_are_those_of_a_fresh_run(out):
     (`<!-- figures:NAME -->`): a fresh run leaves the committed README as it is."""
     committed = (REPO_ROOT / "README.md").read_text()
     blocks = re.findall(r"^<!-- figures:(\w+) -->$", committed, re.M)
-    assert sorted(blocks) == sorted([*FIGURES, "cosim_error"]), blocks
+    assert sorted(blocks) == sorted([*FIGURES, "cosim_error", "swing_up"]), blocks
     fresh = (out / "README.md").read_text()
     assert fresh == committed, "the README's numbers are stale: run `cargo run --release -- figures`"
 
 
-@pytest.mark.parametrize("name", [*sorted(FIGURES), "cosim_error"])
+@pytest.mark.parametrize("name", [*sorted(FIGURES), "cosim_error", "swing_up_hanging", "figure8_swing_up"])
 def test_docs_are_those_of_a_fresh_run(name, out):
     """The committed figures (their captions state results too) are what `figures` draws now."""
     assert (REPO_ROOT / "docs" / f"{name}.svg").read_text() == (out / f"{name}.svg").read_text(), \

@@ -137,3 +137,22 @@ def test_the_controller_co_simulated_through_fmpy_comes_up(swing_up_controller_f
             modes.append(controller.slave.getInteger([controller.vr["mode"]])[0])
     assert len(np.flatnonzero(np.diff(modes))) == 1
     assert ref.balanced_from(np.array(t), xs, thetas) < 15.0
+
+
+def test_the_readme_numbers_are_the_reference_s(case, repo_root):
+    """The README's swing-up block (written by `figures`, whose fresh run test_figures.py
+    compares with it) states the catch time, the cart's largest excursion, the largest force and
+    the settle time that the independent reference computes, to the printed digits."""
+    import re
+    name, _, (t, w, mode, force) = case
+    readme = (repo_root / "README.md").read_text()
+    block = re.search(r"<!-- figures:swing_up -->\n(.*?)<!-- /figures:swing_up -->", readme, re.S)[1]
+    start = "hanging at rest" if name == "hanging" else "figure 8's start"
+    sentence = " ".join(block.split()).split("From ")[1 if name == "hanging" else 2]
+    assert sentence.startswith(start), sentence
+    caught, x_max, f_max, settled = (float(v) for v in re.search(
+        r"caught at t = ([\d.]+) s .*\|x\| = ([\d.]+) m, \|F\| <= ([\d.]+) N .* from t = ([\d.]+) s on", sentence).groups())
+    assert caught == round(catch_time(t, mode), 3)
+    assert x_max == round(np.max(np.abs(w[:, 0])), 3)
+    assert f_max == round(np.max(np.abs(force)), 2)
+    assert settled == round(ref.balanced_from(t, w[:, 0], w[:, 2]), 3)
