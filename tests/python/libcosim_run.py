@@ -4,6 +4,8 @@ libcosim aborts the whole process on an FMU error, and prints the result as JSON
     python libcosim_run.py fmus FMU_DIR STEP STOP [THETA0]   # InvertedPendulum + LqrController,
                                                              # example 4 (or theta(0) = THETA0)
     python libcosim_run.py ssp SSP_PATH STEP STOP   # the exported SSP (plant at example 4)
+    python libcosim_run.py swing FMU_DIR STEP STOP  # InvertedPendulum + SwingUpController,
+                                                    # from hanging at rest
 
 The result: {"mode", "step", "time": [...], "x": [...], "theta": [...], "F": [...]}, one sample per
 communication point (the state after each step, libcosim's fixed-step algorithm). When a step
@@ -29,13 +31,13 @@ def references(execution, index):
     return {v.name.decode(): v.reference for v in execution.slave_variables(index)}
 
 
-def build_from_fmus(fmu_dir, step, start):
+def build_from_fmus(fmu_dir, step, start, controller_fmu="LqrController"):
     execution = CosimExecution.from_step_size(step_size=int(round(step * NANOS)))
     plant = execution.add_local_slave(
         CosimLocalSlave(fmu_path=f"{fmu_dir}/InvertedPendulum.fmu", instance_name="plant")
     )
     controller = execution.add_local_slave(
-        CosimLocalSlave(fmu_path=f"{fmu_dir}/LqrController.fmu", instance_name="controller")
+        CosimLocalSlave(fmu_path=f"{fmu_dir}/{controller_fmu}.fmu", instance_name="controller")
     )
     for index in (plant, controller):
         if index < 0:
@@ -71,6 +73,9 @@ def main():
         if len(sys.argv) > 5:
             start.update(x=0.0, x_dot=0.0, theta=float(sys.argv[5]))
         execution, plant, controller = build_from_fmus(path, step, start)
+    elif mode == "swing":
+        hanging = {"x": 0.0, "x_dot": 0.0, "theta": 3.141592653589793, "theta_dot": 0.0}
+        execution, plant, controller = build_from_fmus(path, step, hanging, "SwingUpController")
     elif mode == "ssp":
         execution, plant, controller = build_from_ssp(path, step)
     else:

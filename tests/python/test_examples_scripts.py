@@ -14,8 +14,9 @@ from fmu_helpers import REPO_ROOT
 EXAMPLES = REPO_ROOT / "examples"
 SCRIPTS = ["simulate_start_values.py", "step_disturbance.py", "cosim_plant_controller.py",
            "lqr_weight_sweep.py"]
-# Scripts tested elsewhere: the Dask sweep by test_sweep.py (LocalCluster and scheduler address).
-TESTED_ELSEWHERE = ["sweep_dask.py"]
+# Scripts tested elsewhere: the Dask sweep by test_sweep.py (LocalCluster and scheduler address),
+# the sampled swing-up by test_swing_up.py (its sweep against the README's block).
+TESTED_ELSEWHERE = ["sweep_dask.py", "swing_up_sampled.py"]
 NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 
 

@@ -156,3 +156,58 @@ def test_the_readme_numbers_are_the_reference_s(case, repo_root):
     assert x_max == round(np.max(np.abs(w[:, 0])), 3)
     assert f_max == round(np.max(np.abs(force)), 2)
     assert settled == round(ref.balanced_from(t, w[:, 0], w[:, 2]), 3)
+
+
+def test_our_master_co_simulates_the_controller_and_the_plant_at_1_ms(tmp_path, repo_root):
+    """`simulate` with the two FMUs connected (Gauss-Seidel in the order given: controller first)
+    at H = 1 ms from hanging: one switch, balanced by 15 s."""
+    import csv
+    import subprocess
+    fmus = repo_root / "target" / "fmu"
+    out = tmp_path / "master.csv"
+    connect = [a for s in STATE for a in ("--connect", f"plant.{s}=controller.{s}")]
+    run = subprocess.run([str(repo_root / "target" / "release" / "pendulum-fmu"), "simulate",
+                          f"controller={fmus / 'SwingUpController.fmu'}", f"plant={fmus / 'InvertedPendulum.fmu'}",
+                          *connect, "--connect", "controller.F=plant.F", "--set", f"plant.theta={np.pi!r}",
+                          "--set", f"controller.theta={np.pi!r}", "--step", "0.001", "--stop-time", "20",
+                          "--output", str(out)], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    with open(out) as f:
+        rows = list(csv.DictReader(f))
+    t = np.array([float(r["time"]) for r in rows])
+    mode = np.array([float(r["controller.mode"]) for r in rows])
+    x, theta = (np.array([float(r[f"plant.{n}"]) for r in rows]) for n in ("x", "theta"))
+    assert len(np.flatnonzero(np.diff(mode))) == 1
+    assert ref.balanced_from(t, x, theta) < 15.0
+
+
+def test_libcosim_co_simulates_the_controller_and_the_plant_at_1_ms(repo_root):
+    """libcosim (Jacobi: the force one step late) at H = 1 ms from hanging: balanced at 20 s and
+    from before 15 s."""
+    import json
+    import subprocess
+    import sys
+    helper = repo_root / "tests" / "python" / "libcosim_run.py"
+    run = subprocess.run([sys.executable, str(helper), "swing", str(repo_root / "target" / "fmu"), "0.001", "20"],
+                         capture_output=True, text=True, timeout=300, cwd=repo_root)
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    r = json.loads(run.stdout.strip().splitlines()[-1])
+    assert len(r["time"]) == 20000
+    assert ref.balanced_from(np.array(r["time"]), r["x"], r["theta"]) < 15.0
+
+
+def test_the_readme_states_the_largest_communication_step_of_each_order(repo_root):
+    """examples/swing_up_sampled.py's sweep over H, run again: the README's block is its text."""
+    import importlib.util
+    import re
+    spec = importlib.util.spec_from_file_location("swing_up_sampled", repo_root / "examples" / "swing_up_sampled.py")
+    sampled = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(sampled)
+    results = sampled.sweep(repo_root / "target" / "fmu")
+    readme = (repo_root / "README.md").read_text()
+    assert sampled.rewrite(readme, sampled.block(results)) == readme, \
+        "stale: run `.venv/bin/python examples/swing_up_sampled.py --readme README.md`"
+    # A zero-order hold without delay tolerates a longer step than one with a step's delay.
+    largest = {order: max(h for h, ok, _, _ in rows if ok) for order, rows in results.items()}
+    assert largest["Gauss-Seidel"] > largest["Jacobi"] >= 1
+    assert re.search(r"<!-- swing_up_sampled -->", readme)
