@@ -545,3 +545,148 @@ fn directional_derivatives_with_respect_to_time_in_model_exchange() {
     let der = ["der(x)", "der(x_dot)", "der(theta)", "der(theta_dot)"];
     assert_eq!(plant.partials(&der, "time"), (fmi2OK, vec![0.0; 4]));
 }
+
+/// The swing-up models through the C ABI: the mode at the start from the wrapped angle, the event
+/// indicators, and fmi2NewDiscreteStates switching the mode (with hysteresis) and the pump sign.
+mod swing_up {
+    use super::*;
+    use std::f64::consts::{PI, TAU};
+
+    const MODELS: [Model; 2] = [Model::SwingUpController, Model::InvertedPendulumSwingUp];
+
+    /// The state goes in through the inputs (controller) or the start parameters (closed loop).
+    fn set_start(fmu: &Fmu, w: [f64; 4]) {
+        let names = ["x", "x_dot", "theta", "theta_dot"];
+        let closed_loop = fmu.model == Model::InvertedPendulumSwingUp;
+        for (name, value) in names.iter().zip(w) {
+            let name = if closed_loop {
+                format!("{name}_start")
+            } else {
+                name.to_string()
+            };
+            assert_eq!(fmu.set(&name, value), fmi2OK);
+        }
+    }
+
+    #[test]
+    fn the_mode_starts_balancing_iff_the_wrapped_angle_is_inside_theta_catch() {
+        for model in MODELS {
+            for (theta, mode) in [
+                (0.29, 1),
+                (TAU + 0.29, 1),
+                (-TAU - 0.29, 1),
+                (0.31, 0),
+                (PI, 0),
+                (-2.0 * TAU + 0.1, 1),
+            ] {
+                for interface in [fmi2CoSimulation, fmi2ModelExchange] {
+                    let fmu = Fmu::with_type(model, &Fmu::unique_name(model), false, interface);
+                    assert_eq!(fmu.setup(0.0, None), fmi2OK);
+                    set_start(&fmu, [0.0, 0.0, theta, 0.0]);
+                    assert_eq!(fmu.enter_init(), fmi2OK);
+                    assert_eq!(fmu.get_integer("mode"), mode, "{model:?} theta = {theta}");
+                    assert_eq!(fmu.exit_init(), fmi2OK);
+                    assert_eq!(fmu.get_integer("mode"), mode, "{model:?} theta = {theta}");
+                }
+            }
+        }
+    }
+
+    fn indicators(fmu: &Fmu) -> [f64; 3] {
+        let mut z = [f64::NAN; 3];
+        // SAFETY: three writable values, as many as the description declares.
+        assert_eq!(
+            unsafe { (me().get_event_indicators)(fmu.c, z.as_mut_ptr(), 3) },
+            fmi2OK
+        );
+        z
+    }
+
+    fn new_discrete_states(fmu: &Fmu) {
+        let mut info = EventInfo::default();
+        // SAFETY: `c` is live; Continuous-Time Mode to Event Mode and back.
+        unsafe {
+            assert_eq!((me().enter_event_mode)(fmu.c), fmi2OK);
+            assert_eq!((me().new_discrete_states)(fmu.c, &mut info), fmi2OK);
+            assert_eq!((me().enter_continuous_time_mode)(fmu.c), fmi2OK);
+        }
+        assert_eq!(info.newDiscreteStatesNeeded, fmi2False);
+        assert_eq!(info.valuesOfContinuousStatesChanged, fmi2False);
+    }
+
+    /// Moves the closed loop's continuous states, or the controller's inputs.
+    fn move_to(fmu: &Fmu, w: [f64; 4]) {
+        if fmu.model == Model::InvertedPendulumSwingUp {
+            // SAFETY: four values, the number of continuous states.
+            let status = unsafe { (me().set_continuous_states)(fmu.c, w.as_ptr(), 4) };
+            assert_eq!(status, fmi2OK);
+        } else {
+            assert_eq!(fmu.set_state(w), fmi2OK);
+        }
+    }
+
+    #[test]
+    fn events_switch_the_mode_with_hysteresis_and_the_sign_only_at_new_discrete_states() {
+        for model in MODELS {
+            let fmu = instantiate_me(model);
+            assert_eq!(fmu.setup(0.0, None), fmi2OK);
+            set_start(&fmu, [0.1, 0.0, 0.35, 0.5]);
+            assert_eq!(fmu.enter_init(), fmi2OK);
+            assert_eq!(fmu.exit_init(), fmi2OK);
+            new_discrete_states(&fmu);
+            assert_eq!(fmu.get_integer("mode"), 0);
+            let z = indicators(&fmu);
+            assert!(
+                (z[0] - 0.05).abs() < 1e-15 && (z[1] + 0.25).abs() < 1e-15,
+                "{z:?}"
+            );
+            assert!((z[2] - 0.5 * 0.35f64.cos()).abs() < 1e-15);
+            // Swinging across upright with theta_dot cos(theta) changing sign: held until the event.
+            let before = fmu.get("F");
+            move_to(&fmu, [0.1, 0.0, 2.5, 0.5]); // cos < 0: the product is now negative
+            assert!(indicators(&fmu)[2] < 0.0);
+            let held = fmu.get("F");
+            new_discrete_states(&fmu);
+            let switched = fmu.get("F");
+            assert_ne!(
+                held, switched,
+                "{model:?}: the sign flips at the event, not before"
+            );
+            assert_ne!(before, held);
+            // Inside theta_catch: balancing from the event on, and the pump indicator rests at 1.
+            move_to(&fmu, [0.1, 0.0, 0.2, 0.5]);
+            assert!(indicators(&fmu)[0] < 0.0);
+            assert_eq!(fmu.get_integer("mode"), 0);
+            new_discrete_states(&fmu);
+            assert_eq!(fmu.get_integer("mode"), 1);
+            assert_eq!(indicators(&fmu)[2], 1.0);
+            // Between theta_catch and theta_release: still balancing (hysteresis).
+            move_to(&fmu, [0.1, 0.0, -0.5, 0.5]);
+            new_discrete_states(&fmu);
+            assert_eq!(fmu.get_integer("mode"), 1);
+            // Beyond theta_release: swinging again.
+            move_to(&fmu, [0.1, 0.0, -0.7, 0.5]);
+            assert!(indicators(&fmu)[1] > 0.0);
+            new_discrete_states(&fmu);
+            assert_eq!(fmu.get_integer("mode"), 0);
+        }
+    }
+
+    #[test]
+    fn a_release_angle_not_above_the_catch_angle_or_not_below_pi_is_refused() {
+        for model in MODELS {
+            for (value, rule) in [(0.3, "theta_release > theta_catch"), (PI, "< pi")] {
+                let fmu = Fmu::new(model);
+                assert_eq!(fmu.setup(0.0, None), fmi2OK);
+                assert_eq!(fmu.set("theta_release", value), fmi2OK);
+                assert_eq!(fmu.enter_init(), fmi2OK);
+                assert_eq!(fmu.exit_init(), fmi2Error, "{model:?}");
+                let errors = fmu.assert_error_logged("fmi2ExitInitializationMode");
+                assert!(
+                    errors.iter().any(|r| r.message.contains(rule)),
+                    "{model:?}: {errors:?}"
+                );
+            }
+        }
+    }
+}

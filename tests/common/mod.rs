@@ -557,6 +557,12 @@ impl Model {
     pub const InvertedPendulumLqr: Model = Model {
         identifier: "InvertedPendulumLqr",
     };
+    pub const SwingUpController: Model = Model {
+        identifier: "SwingUpController",
+    };
+    pub const InvertedPendulumSwingUp: Model = Model {
+        identifier: "InvertedPendulumSwingUp",
+    };
 
     pub fn identifier(self) -> &'static str {
         self.identifier
@@ -893,6 +899,21 @@ impl Fmu {
     }
 
     /// Sets `[x, x_dot, theta, theta_dot]` in one `fmi2SetReal`.
+    /// The Integer variable `name` (a swing-up's `mode`).
+    pub fn get_integer(&self, name: &str) -> i32 {
+        let vr = self.model.vr(name);
+        let mut value = -1;
+        // SAFETY: one reference and one writable value for a live instance.
+        let status = unsafe { (self.api.fmi2GetInteger)(self.c, &vr, 1, &mut value) };
+        assert_eq!(
+            status,
+            fmi2OK,
+            "fmi2GetInteger({name}): {:?}",
+            self.records()
+        );
+        value
+    }
+
     pub fn set_state(&self, w: [f64; 4]) -> fmi2Status {
         let names = ["x", "x_dot", "theta", "theta_dot"];
         let pairs: Vec<(u32, f64)> = names
