@@ -8,7 +8,9 @@ use crate::master::{self, csv::number, csv::quote, InputTable, Options};
 use std::path::{Path, PathBuf};
 
 pub const START_TIME: f64 = 0.0;
+/// The paper's FMUs' experiment; the swing-up's lasts [`SWING_UP_STOP_TIME`].
 pub const STOP_TIME: f64 = 10.0;
+pub const SWING_UP_STOP_TIME: f64 = 20.0;
 pub const STEP_SIZE: f64 = 0.01;
 /// The tolerance a variable-step importer (Model Exchange) should use: our Co-Simulation
 /// reference is fixed-step RK2 (h = 0.001 s), and the plant's open-loop swing through the upright
@@ -23,11 +25,18 @@ pub struct Case {
     pub outputs: &'static [&'static str],
     /// The input signals, `(names, rows)`: `rows[i] = [time, value...]`; `None` without inputs.
     pub inputs: Option<(Vec<&'static str>, Vec<Vec<f64>>)>,
+    /// The run's end: the FMU's DefaultExperiment stop time.
+    pub stop_time: f64,
 }
 
 /// Rows every 0.1 s from `START_TIME` to `STOP_TIME` of `f(t)`.
 fn sampled(f: impl Fn(f64) -> Vec<f64>) -> Vec<Vec<f64>> {
-    (0..=100)
+    sampled_to(STOP_TIME, f)
+}
+
+/// Rows every 0.1 s from `START_TIME` to `stop` of `f(t)`.
+fn sampled_to(stop: f64, f: impl Fn(f64) -> Vec<f64>) -> Vec<Vec<f64>> {
+    (0..=(stop * 10.0).round() as usize)
         .map(|i| {
             let t = START_TIME + i as f64 / 10.0;
             let mut row = vec![t];
@@ -55,6 +64,7 @@ pub fn cases() -> Vec<Case> {
             model: "InvertedPendulum",
             outputs: &["x", "x_dot", "theta", "theta_dot"],
             inputs: Some((vec!["F"], sampled(|t| vec![bump(t, 1.0, 1.0, 0.5)]))),
+            stop_time: STOP_TIME,
         },
         Case {
             model: "LqrController",
@@ -71,6 +81,7 @@ pub fn cases() -> Vec<Case> {
                     ]
                 }),
             )),
+            stop_time: STOP_TIME,
         },
         Case {
             model: "InvertedPendulumLqr",
@@ -79,16 +90,50 @@ pub fn cases() -> Vec<Case> {
                 vec!["F_disturbance", "x_ref"],
                 sampled(|t| vec![bump(t, 6.0, 0.5, 2.0), if t >= 4.0 { 0.5 } else { 0.0 }]),
             )),
+            stop_time: STOP_TIME,
+        },
+        // The swing-up controller fed a pendulum that creeps from hanging to upright
+        // (theta = pi e^(-t/4): the pump sign flips at theta = pi/2, the mode at theta_catch),
+        // the cart swaying, a reference step once balancing.
+        Case {
+            model: "SwingUpController",
+            outputs: &["F", "E_swing", "K_x", "K_x_dot", "K_theta", "K_theta_dot"],
+            inputs: Some((
+                vec!["x", "x_dot", "theta", "theta_dot", "x_ref"],
+                sampled_to(SWING_UP_STOP_TIME, |t| {
+                    let theta = std::f64::consts::PI * (-0.25 * t).exp();
+                    vec![
+                        0.3 * (0.5 * t).sin(),
+                        0.15 * (0.5 * t).cos(),
+                        theta,
+                        -0.25 * theta,
+                        if t >= 14.0 { 0.2 } else { 0.0 },
+                    ]
+                }),
+            )),
+            stop_time: SWING_UP_STOP_TIME,
+        },
+        // The swing-up from hanging, then a disturbance pulse and a move of the cart reference.
+        Case {
+            model: "InvertedPendulumSwingUp",
+            outputs: &["x", "x_dot", "theta", "theta_dot", "F", "E_swing"],
+            inputs: Some((
+                vec!["F_disturbance", "x_ref"],
+                sampled_to(SWING_UP_STOP_TIME, |t| {
+                    vec![bump(t, 13.0, 0.5, 1.0), if t >= 15.0 { 0.3 } else { 0.0 }]
+                }),
+            )),
+            stop_time: SWING_UP_STOP_TIME,
         },
     ]
 }
 
-/// The `_ref.opt` text.
-pub fn ref_opt() -> String {
+/// The `_ref.opt` text of a run to `stop_time`.
+pub fn ref_opt(stop_time: f64) -> String {
     format!(
         "StartTime, {}\nStopTime, {}\nStepSize, {}\nRelTol, {}\n",
         float(START_TIME),
-        float(STOP_TIME),
+        float(stop_time),
         float(STEP_SIZE),
         float(REL_TOL)
     )
@@ -132,7 +177,7 @@ pub fn write_case(case: &Case, dir: &Path) -> Result<Vec<PathBuf>, String> {
     };
     let mut options = Options {
         start_time: Some(START_TIME),
-        stop_time: Some(STOP_TIME),
+        stop_time: Some(case.stop_time),
         step: Some(STEP_SIZE),
         outputs: Some(case.outputs.iter().map(|s| s.to_string()).collect()),
         ..Options::default()
@@ -156,7 +201,11 @@ pub fn write_case(case: &Case, dir: &Path) -> Result<Vec<PathBuf>, String> {
         &csv_text(&names, &rows),
         &mut written,
     )?;
-    write(format!("{}_ref.opt", case.model), &ref_opt(), &mut written)?;
+    write(
+        format!("{}_ref.opt", case.model),
+        &ref_opt(case.stop_time),
+        &mut written,
+    )?;
     Ok(written)
 }
 
@@ -176,7 +225,7 @@ mod tests {
     #[test]
     fn opt_and_csv_follow_the_rules() {
         assert_eq!(
-            ref_opt(),
+            ref_opt(STOP_TIME),
             "StartTime, 0.0\nStopTime, 10.0\nStepSize, 0.01\nRelTol, 1e-6\n"
         );
         let text = csv_text(&["a", "b"], &[vec![0.0, 1.0, -2.5], vec![0.1, 1e-7, 3.0]]);
@@ -188,7 +237,7 @@ mod tests {
         for case in cases() {
             let (names, rows) = case.inputs.expect("all our FMUs have inputs");
             assert_eq!(rows.first().unwrap()[0], START_TIME);
-            assert!((rows.last().unwrap()[0] - STOP_TIME).abs() < 1e-12);
+            assert!((rows.last().unwrap()[0] - case.stop_time).abs() < 1e-12);
             assert!(rows.iter().all(|r| r.len() == names.len() + 1));
             assert!(case.outputs.len() <= 10);
         }

@@ -23,6 +23,7 @@ from scipy.integrate import solve_ivp
 
 from conftest import FMU_DIR
 from fmu_helpers import MODELS
+import swing_up_ref
 from pendulum_ref import GAINS, STATE, lqr_gain, plant_params, rhs
 
 # A floating-point literal of C (without suffix), or an integer (Booleans/Integers).
@@ -236,6 +237,46 @@ def controller_reference(t, u, K):
     return {"F": np.concatenate([F[:1], F[:-1]]), **{g: np.full_like(t, K[j]) for j, g in enumerate(GAINS)}}
 
 
+def swing_up_controller_reference(t, u, K):
+    """After fmi2DoStep(t_i, H): the mode and the sign updated from the inputs held over the step
+    (those of t_i), the law at those inputs; before the first step, the start's."""
+    Ks = swing_up_ref.balancing_gain()
+    w = np.column_stack([u[n] for n in STATE])
+    mode = swing_up_ref.start_mode(w[0, 2])
+    F = [swing_up_ref.force(w[0], mode, swing_up_ref.pump_sign(w[0]), Ks, u["x_ref"][0])]
+    for i in range(len(t) - 1):
+        mode = swing_up_ref.next_mode(mode, w[i, 2])
+        F.append(swing_up_ref.force(w[i], mode, swing_up_ref.pump_sign(w[i]), Ks, u["x_ref"][i]))
+    held = np.vstack([w[:1], w[:-1]])  # the inputs each row's values come from
+    return {"F": np.array(F), "E_swing": swing_up_ref.swing_energy(held[:, 2], held[:, 3]),
+            **{g: np.full_like(t, Ks[j]) for j, g in enumerate(GAINS)}}
+
+
+def swing_up_closed_loop_reference(t, u, K):
+    """The Co-Simulation scheme (RK2, h = 1 ms, the discrete part updated at each substep's start)
+    with the inputs held over each communication step."""
+    Ks = swing_up_ref.balancing_gain()
+    h, w = 1e-3, np.array([0.0, 0.0, np.pi, 0.0])
+    mode, sign = swing_up_ref.start_mode(w[2]), swing_up_ref.pump_sign(w)
+    rows, forces = [w.copy()], [swing_up_ref.force(w, mode, sign, Ks, u["x_ref"][0])]
+
+    def f(w, mode, sign, x_ref, disturbance):
+        F = swing_up_ref.force(w, mode, sign, Ks, x_ref)
+        xdd, thdd = swing_up_ref.accelerations(w, F + disturbance)
+        return np.array([w[1], xdd, w[3], thdd])
+
+    for i in range(len(t) - 1):
+        x_ref, disturbance = u["x_ref"][i], u["F_disturbance"][i]
+        for _ in range(int(round((t[i + 1] - t[i]) / h))):
+            mode, sign = swing_up_ref.next_mode(mode, w[2]), swing_up_ref.pump_sign(w)
+            k1 = f(w, mode, sign, x_ref, disturbance)
+            w = w + h * f(w + 0.5 * h * k1, mode, sign, x_ref, disturbance)
+        rows.append(w.copy())
+        forces.append(swing_up_ref.force(w, mode, sign, Ks, x_ref))
+    w = np.array(rows)
+    return {**dict(zip(STATE, w.T)), "F": np.array(forces), "E_swing": swing_up_ref.swing_energy(w[:, 2], w[:, 3])}
+
+
 # Per model: the reference and the tolerance per output, 3x the measured difference (RK2 at
 # h = 1e-3 against DOP853 for the plant and the closed loop; rounding for the controller).
 SCIPY_REFERENCE = {
@@ -246,6 +287,11 @@ SCIPY_REFERENCE = {
     # measured [1.5e-5, 3.2e-5, 5.1e-6, 2.2e-5], F 5.6e-5
     "InvertedPendulumLqr": (closed_loop_cross_check_reference,
                             {"x": 4.4e-5, "x_dot": 9.5e-5, "theta": 1.5e-5, "theta_dot": 6.7e-5, "F": 1.7e-4}),
+    # The same scheme (swing_up_ref.py), so rounding only: 1e-9 everywhere.
+    "SwingUpController": (swing_up_controller_reference,
+                          {"F": 1e-9, "E_swing": 1e-9, **{g: 1e-9 for g in GAINS}}),
+    "InvertedPendulumSwingUp": (swing_up_closed_loop_reference,
+                                {**{n: 1e-9 for n in STATE}, "F": 1e-9, "E_swing": 1e-9}),
 }
 
 
