@@ -12,11 +12,6 @@ pub const START_TIME: f64 = 0.0;
 pub const STOP_TIME: f64 = 10.0;
 pub const SWING_UP_STOP_TIME: f64 = 20.0;
 pub const STEP_SIZE: f64 = 0.01;
-/// The tolerance a variable-step importer (Model Exchange) should use: our Co-Simulation
-/// reference is fixed-step RK2 (h = 0.001 s), and the plant's open-loop swing through the upright
-/// position is sensitive enough that fmpy's CVode at 1e-4 leaves the cross-check band (x_dot),
-/// while 1e-6 stays inside it.
-pub const REL_TOL: f64 = 1e-6;
 
 /// One FMU's cross-check case.
 pub struct Case {
@@ -129,13 +124,15 @@ pub fn cases() -> Vec<Case> {
 }
 
 /// The `_ref.opt` text of a run to `stop_time`.
-pub fn ref_opt(stop_time: f64) -> String {
+/// `RelTol` is the model's `DefaultExperiment` tolerance, what a variable-step importer (Model
+/// Exchange) needs to agree with our fixed-step Co-Simulation reference.
+pub fn ref_opt(stop_time: f64, tolerance: f64) -> String {
     format!(
         "StartTime, {}\nStopTime, {}\nStepSize, {}\nRelTol, {}\n",
         float(START_TIME),
         float(stop_time),
         float(STEP_SIZE),
-        float(REL_TOL)
+        float(tolerance)
     )
 }
 
@@ -201,9 +198,12 @@ pub fn write_case(case: &Case, dir: &Path) -> Result<Vec<PathBuf>, String> {
         &csv_text(&names, &rows),
         &mut written,
     )?;
+    let tolerance = pendulum_fmu::models::find(case.model)
+        .and_then(|f| f.info.default_tolerance)
+        .ok_or_else(|| format!("{}: no DefaultExperiment tolerance", case.model))?;
     write(
         format!("{}_ref.opt", case.model),
-        &ref_opt(case.stop_time),
+        &ref_opt(case.stop_time, tolerance),
         &mut written,
     )?;
     Ok(written)
@@ -225,8 +225,8 @@ mod tests {
     #[test]
     fn opt_and_csv_follow_the_rules() {
         assert_eq!(
-            ref_opt(STOP_TIME),
-            "StartTime, 0.0\nStopTime, 10.0\nStepSize, 0.01\nRelTol, 1e-6\n"
+            ref_opt(STOP_TIME, 1e-8),
+            "StartTime, 0.0\nStopTime, 10.0\nStepSize, 0.01\nRelTol, 1e-8\n"
         );
         let text = csv_text(&["a", "b"], &[vec![0.0, 1.0, -2.5], vec![0.1, 1e-7, 3.0]]);
         assert_eq!(text, "\"time\",\"a\",\"b\"\n0.0,1.0,-2.5\n0.1,1e-7,3.0\n");
