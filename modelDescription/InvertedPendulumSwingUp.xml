@@ -8,6 +8,7 @@
   version="0.1.0"
   license="MIT"
   generationTool="pendulum-fmu"
+  generationDateAndTime="@GENERATION_DATE_AND_TIME@"
   variableNamingConvention="flat"
   numberOfEventIndicators="3">
 
@@ -64,7 +65,16 @@
     <Category name="logCalls" description="A trace of every FMI call (debug)"/>
   </LogCategories>
 
-  <DefaultExperiment startTime="0" stopTime="20" stepSize="0.01" tolerance="1e-06"/>
+  <DefaultExperiment startTime="0" stopTime="20" stepSize="0.01" tolerance="1e-8"/>
+
+  <!-- FMI's min is inclusive: min="0" admits 0. The parameters named here must be greater than
+       their min (M > 0): the FMU refuses the min itself too. theta_release must also exceed
+       theta_catch and stay below pi, a rule no attribute states. -->
+  <VendorAnnotations>
+    <Tool name="pendulum-fmu">
+      <ExclusiveMin variables="M m l g h r theta_catch theta_release F_max"/>
+    </Tool>
+  </VendorAnnotations>
   <ModelVariables>
     <!-- 1 --><ScalarVariable name="M" valueReference="0" causality="parameter" variability="fixed" initial="exact" description="Cart mass"><Real unit="kg" start="0.5" min="0"/></ScalarVariable>
     <!-- 2 --><ScalarVariable name="m" valueReference="1" causality="parameter" variability="fixed" initial="exact" description="Pendulum mass"><Real unit="kg" start="0.2" min="0"/></ScalarVariable>
@@ -83,15 +93,15 @@
     <!-- 15 --><ScalarVariable name="a_max" valueReference="14" causality="parameter" variability="fixed" initial="exact" description="Swing-up: bound of the energy term's cart acceleration"><Real unit="m/s2" start="8" min="0"/></ScalarVariable>
     <!-- 16 --><ScalarVariable name="k_x" valueReference="15" causality="parameter" variability="fixed" initial="exact" description="Swing-up: centring gain on x - x_ref while swinging"><Real unit="1/s2" start="0.5" min="0"/></ScalarVariable>
     <!-- 17 --><ScalarVariable name="k_x_dot" valueReference="16" causality="parameter" variability="fixed" initial="exact" description="Swing-up: centring gain on x_dot while swinging"><Real unit="1/s" start="1" min="0"/></ScalarVariable>
-    <!-- 18 --><ScalarVariable name="theta_catch" valueReference="17" causality="parameter" variability="fixed" initial="exact" description="Swinging turns to balancing when |wrap(theta)| &lt; theta_catch (0 &lt; theta_catch &lt; theta_release)"><Real unit="rad" displayUnit="deg" start="0.3" min="0" max="3.141592653589793"/></ScalarVariable>
-    <!-- 19 --><ScalarVariable name="theta_release" valueReference="18" causality="parameter" variability="fixed" initial="exact" description="Balancing turns back to swinging when |wrap(theta)| &gt; theta_release (theta_catch &lt; theta_release &lt; pi)"><Real unit="rad" displayUnit="deg" start="0.6" min="0" max="3.141592653589793"/></ScalarVariable>
+    <!-- 18 --><ScalarVariable name="theta_catch" valueReference="17" causality="parameter" variability="fixed" initial="exact" description="Swinging turns to balancing when |wrap(theta)| &lt; theta_catch (0 &lt; theta_catch &lt; theta_release)"><Real unit="rad" displayUnit="deg" start="0.3" min="0"/></ScalarVariable>
+    <!-- 19 --><ScalarVariable name="theta_release" valueReference="18" causality="parameter" variability="fixed" initial="exact" description="Balancing turns back to swinging when |wrap(theta)| &gt; theta_release (theta_catch &lt; theta_release &lt; pi)"><Real unit="rad" displayUnit="deg" start="0.6" min="0"/></ScalarVariable>
     <!-- 20 --><ScalarVariable name="F_max" valueReference="19" causality="parameter" variability="fixed" initial="exact" description="Actuator limit: |F| &lt;= F_max in both modes"><Real unit="N" start="10" min="0"/></ScalarVariable>
     <!-- 21 --><ScalarVariable name="F_disturbance" valueReference="20" causality="input" variability="continuous" description="Disturbance force on the cart; the cart feels F + F_disturbance"><Real unit="N" start="0"/></ScalarVariable>
     <!-- 22 --><ScalarVariable name="x_ref" valueReference="21" causality="input" variability="continuous" description="Cart position reference"><Real unit="m" start="0"/></ScalarVariable>
-    <!-- 23 --><ScalarVariable name="x" valueReference="22" causality="output" variability="continuous" initial="exact" description="Cart position"><Real unit="m" start="0"/></ScalarVariable>
-    <!-- 24 --><ScalarVariable name="x_dot" valueReference="23" causality="output" variability="continuous" initial="exact" description="Cart velocity"><Real unit="m/s" start="0"/></ScalarVariable>
-    <!-- 25 --><ScalarVariable name="theta" valueReference="24" causality="output" variability="continuous" initial="exact" description="Pendulum angle from upright, positive toward +x (not wrapped)"><Real unit="rad" displayUnit="deg" start="3.141592653589793"/></ScalarVariable>
-    <!-- 26 --><ScalarVariable name="theta_dot" valueReference="25" causality="output" variability="continuous" initial="exact" description="Pendulum angular velocity"><Real unit="rad/s" displayUnit="deg/s" start="0"/></ScalarVariable>
+    <!-- 23 --><ScalarVariable name="x" valueReference="22" causality="output" variability="continuous" initial="exact" description="Cart position"><Real unit="m" nominal="1" start="0"/></ScalarVariable>
+    <!-- 24 --><ScalarVariable name="x_dot" valueReference="23" causality="output" variability="continuous" initial="exact" description="Cart velocity"><Real unit="m/s" nominal="1" start="0"/></ScalarVariable>
+    <!-- 25 --><ScalarVariable name="theta" valueReference="24" causality="output" variability="continuous" initial="exact" description="Pendulum angle from upright, positive toward +x (not wrapped)"><Real unit="rad" nominal="1" displayUnit="deg" start="3.141592653589793"/></ScalarVariable>
+    <!-- 26 --><ScalarVariable name="theta_dot" valueReference="25" causality="output" variability="continuous" initial="exact" description="Pendulum angular velocity"><Real unit="rad/s" nominal="10" displayUnit="deg/s" start="0"/></ScalarVariable>
     <!-- 27 --><ScalarVariable name="F" valueReference="26" causality="output" variability="continuous" initial="calculated" description="Control force, |F| &lt;= F_max: the energy law while swinging, -K (w~ - w_ref) while balancing"><Real unit="N"/></ScalarVariable>
     <!-- 28 --><ScalarVariable name="E" valueReference="27" causality="output" variability="continuous" initial="calculated" description="Total mechanical energy (kinetic + potential, zero level at the pivot)"><Real unit="J"/></ScalarVariable>
     <!-- 29 --><ScalarVariable name="E_swing" valueReference="28" causality="output" variability="continuous" initial="calculated" description="Pendulum energy relative to upright rest in the cart's frame, 1/2 J theta_dot^2 + m g l (cos(theta) - 1)"><Real unit="J"/></ScalarVariable>

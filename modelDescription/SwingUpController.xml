@@ -8,6 +8,7 @@
   version="0.1.0"
   license="MIT"
   generationTool="pendulum-fmu"
+  generationDateAndTime="@GENERATION_DATE_AND_TIME@"
   variableNamingConvention="flat"
   numberOfEventIndicators="3">
 
@@ -64,7 +65,16 @@
     <Category name="logCalls" description="A trace of every FMI call (debug)"/>
   </LogCategories>
 
-  <DefaultExperiment startTime="0" stopTime="20" stepSize="0.01" tolerance="1e-06"/>
+  <DefaultExperiment startTime="0" stopTime="20" stepSize="0.01" tolerance="1e-8"/>
+
+  <!-- FMI's min is inclusive: min="0" admits 0. The parameters named here must be greater than
+       their min (M > 0): the FMU refuses the min itself too. theta_release must also exceed
+       theta_catch and stay below pi, a rule no attribute states. -->
+  <VendorAnnotations>
+    <Tool name="pendulum-fmu">
+      <ExclusiveMin variables="M m l g r theta_catch theta_release F_max"/>
+    </Tool>
+  </VendorAnnotations>
   <ModelVariables>
     <!-- 1 --><ScalarVariable name="M" valueReference="0" causality="parameter" variability="fixed" initial="exact" description="Cart mass"><Real unit="kg" start="0.5" min="0"/></ScalarVariable>
     <!-- 2 --><ScalarVariable name="m" valueReference="1" causality="parameter" variability="fixed" initial="exact" description="Pendulum mass"><Real unit="kg" start="0.2" min="0"/></ScalarVariable>
@@ -82,8 +92,8 @@
     <!-- 14 --><ScalarVariable name="a_max" valueReference="13" causality="parameter" variability="fixed" initial="exact" description="Swing-up: bound of the energy term's cart acceleration"><Real unit="m/s2" start="8" min="0"/></ScalarVariable>
     <!-- 15 --><ScalarVariable name="k_x" valueReference="14" causality="parameter" variability="fixed" initial="exact" description="Swing-up: centring gain on x - x_ref while swinging"><Real unit="1/s2" start="0.5" min="0"/></ScalarVariable>
     <!-- 16 --><ScalarVariable name="k_x_dot" valueReference="15" causality="parameter" variability="fixed" initial="exact" description="Swing-up: centring gain on x_dot while swinging"><Real unit="1/s" start="1" min="0"/></ScalarVariable>
-    <!-- 17 --><ScalarVariable name="theta_catch" valueReference="16" causality="parameter" variability="fixed" initial="exact" description="Swinging turns to balancing when |wrap(theta)| &lt; theta_catch (0 &lt; theta_catch &lt; theta_release)"><Real unit="rad" displayUnit="deg" start="0.3" min="0" max="3.141592653589793"/></ScalarVariable>
-    <!-- 18 --><ScalarVariable name="theta_release" valueReference="17" causality="parameter" variability="fixed" initial="exact" description="Balancing turns back to swinging when |wrap(theta)| &gt; theta_release (theta_catch &lt; theta_release &lt; pi)"><Real unit="rad" displayUnit="deg" start="0.6" min="0" max="3.141592653589793"/></ScalarVariable>
+    <!-- 17 --><ScalarVariable name="theta_catch" valueReference="16" causality="parameter" variability="fixed" initial="exact" description="Swinging turns to balancing when |wrap(theta)| &lt; theta_catch (0 &lt; theta_catch &lt; theta_release)"><Real unit="rad" displayUnit="deg" start="0.3" min="0"/></ScalarVariable>
+    <!-- 18 --><ScalarVariable name="theta_release" valueReference="17" causality="parameter" variability="fixed" initial="exact" description="Balancing turns back to swinging when |wrap(theta)| &gt; theta_release (theta_catch &lt; theta_release &lt; pi)"><Real unit="rad" displayUnit="deg" start="0.6" min="0"/></ScalarVariable>
     <!-- 19 --><ScalarVariable name="F_max" valueReference="18" causality="parameter" variability="fixed" initial="exact" description="Actuator limit: |F| &lt;= F_max in both modes"><Real unit="N" start="10" min="0"/></ScalarVariable>
     <!-- 20 --><ScalarVariable name="x" valueReference="19" causality="input" variability="continuous" description="Measured cart position"><Real unit="m" start="0"/></ScalarVariable>
     <!-- 21 --><ScalarVariable name="x_dot" valueReference="20" causality="input" variability="continuous" description="Measured cart velocity"><Real unit="m/s" start="0"/></ScalarVariable>
