@@ -557,6 +557,12 @@ impl Model {
     pub const InvertedPendulumLqr: Model = Model {
         identifier: "InvertedPendulumLqr",
     };
+    pub const SwingUpController: Model = Model {
+        identifier: "SwingUpController",
+    };
+    pub const InvertedPendulumSwingUp: Model = Model {
+        identifier: "InvertedPendulumSwingUp",
+    };
 
     pub fn identifier(self) -> &'static str {
         self.identifier
@@ -615,6 +621,14 @@ pub struct XmlVariable {
     pub min: Option<f64>,
     pub max: Option<f64>,
     pub nominal: Option<f64>,
+    /// The type element: `Real`, or `Integer` (a swing-up's `mode`).
+    pub kind: String,
+}
+
+impl XmlVariable {
+    pub fn is_real(&self) -> bool {
+        self.kind == "Real"
+    }
 }
 
 /// The value of `name="..."` inside one tag's text (attribute names are matched whole).
@@ -652,12 +666,16 @@ pub fn xml_variables(xml: &str) -> Vec<XmlVariable> {
             + i;
         let block = &rest[i..block_end];
         let head = tags(block, "ScalarVariable")[0];
-        let real = tags(block, "Real");
+        let typed: Vec<(&str, &str)> = ["Real", "Integer"]
+            .into_iter()
+            .flat_map(|kind| tags(block, kind).into_iter().map(move |t| (kind, t)))
+            .collect();
         assert_eq!(
-            real.len(),
+            typed.len(),
             1,
-            "every variable of these FMUs is a Real: {block}"
+            "every variable of these FMUs is a Real or an Integer: {block}"
         );
+        let (kind, element) = typed[0];
         out.push(XmlVariable {
             name: attribute(head, "name").expect("name"),
             value_reference: attribute(head, "valueReference")
@@ -667,10 +685,11 @@ pub fn xml_variables(xml: &str) -> Vec<XmlVariable> {
             causality: attribute(head, "causality").unwrap_or_else(|| "local".into()),
             variability: attribute(head, "variability").unwrap_or_else(|| "continuous".into()),
             initial: attribute(head, "initial"),
-            start: number(real[0], "start"),
-            min: number(real[0], "min"),
-            max: number(real[0], "max"),
-            nominal: number(real[0], "nominal"),
+            start: number(element, "start"),
+            min: number(element, "min"),
+            max: number(element, "max"),
+            nominal: number(element, "nominal"),
+            kind: kind.to_string(),
         });
         rest = &rest[block_end..];
     }
@@ -904,6 +923,21 @@ impl Fmu {
     }
 
     /// Sets `[x, x_dot, theta, theta_dot]` in one `fmi2SetReal`.
+    /// The Integer variable `name` (a swing-up's `mode`).
+    pub fn get_integer(&self, name: &str) -> i32 {
+        let vr = self.model.vr(name);
+        let mut value = -1;
+        // SAFETY: one reference and one writable value for a live instance.
+        let status = unsafe { (self.api.fmi2GetInteger)(self.c, &vr, 1, &mut value) };
+        assert_eq!(
+            status,
+            fmi2OK,
+            "fmi2GetInteger({name}): {:?}",
+            self.records()
+        );
+        value
+    }
+
     pub fn set_state(&self, w: [f64; 4]) -> fmi2Status {
         let names = ["x", "x_dot", "theta", "theta_dot"];
         let pairs: Vec<(u32, f64)> = names
