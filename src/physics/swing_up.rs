@@ -7,6 +7,7 @@
 
 use crate::physics::cartpole::{check_parameter, CartPole, ForceLaw, ParameterError, Rule, State};
 use crate::physics::lqr::{Gain, LqrDesign};
+use crate::physics::math;
 use std::f64::consts::{PI, TAU};
 
 /// The swing-up's design parameters (FMI names in the field comments).
@@ -96,7 +97,7 @@ pub fn wrap(theta: f64) -> f64 {
 /// hanging at rest starts to swing; `f64::signum` would give -1 for -0.0).
 #[inline(always)]
 pub fn pump_sign(w: &State) -> f64 {
-    if w[3] * w[2].cos() < 0.0 {
+    if w[3] * math::cos(w[2]) < 0.0 {
         -1.0
     } else {
         1.0
@@ -109,14 +110,14 @@ pub fn pump_sign(w: &State) -> f64 {
 pub fn swing_energy(plant: &CartPole, w: &State) -> f64 {
     let (m, l) = (plant.pole_mass, plant.pole_length);
     let j = plant.pole_inertia + m * l * l;
-    0.5 * j * w[3] * w[3] + m * plant.gravity * l * (w[2].cos() - 1.0)
+    0.5 * j * w[3] * w[3] + m * plant.gravity * l * (math::cos(w[2]) - 1.0)
 }
 
 /// [`swing_energy`] and its gradient in `w`.
 pub fn swing_energy_gradient(plant: &CartPole, w: &State) -> (f64, [f64; 4]) {
     let (m, l) = (plant.pole_mass, plant.pole_length);
     let j = plant.pole_inertia + m * l * l;
-    let gradient = [0.0, 0.0, -m * plant.gravity * l * w[2].sin(), j * w[3]];
+    let gradient = [0.0, 0.0, -m * plant.gravity * l * math::sin(w[2]), j * w[3]];
     (swing_energy(plant, w), gradient)
 }
 
@@ -218,7 +219,7 @@ impl SwingUpLaw {
     pub fn indicators(&self, held: Held, w: &State) -> [f64; 3] {
         let angle = wrap(w[2]).abs();
         let pump = match held.mode {
-            Mode::SwingingUp => w[3] * w[2].cos(),
+            Mode::SwingingUp => w[3] * math::cos(w[2]),
             Mode::Balancing => 1.0,
         };
         [angle - self.theta_catch, angle - self.theta_release, pump]
@@ -269,7 +270,7 @@ impl SwingUpLaw {
         let (b, c) = (plant.cart_friction, plant.pivot_friction);
         let j = plant.pole_inertia + m * l * l;
         let ml = m * l;
-        let (sin, cos) = theta.sin_cos();
+        let (sin, cos) = math::sin_cos(theta);
         // The energy term, saturated, and its partials in theta and theta_dot.
         let energy = 0.5 * j * theta_dot * theta_dot + m * g * l * (cos - 1.0);
         let (pump, pump_slope) = clamp_with_slope(self.k_energy * energy * sign, self.a_max);
