@@ -3,6 +3,7 @@
 //! machine and logging. It serves any [`Model`]; it knows nothing about pendulums.
 
 pub mod exports;
+pub mod generated;
 #[cfg(test)]
 mod generic_tests;
 pub mod instance;

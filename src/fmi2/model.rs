@@ -39,6 +39,11 @@ pub trait ValueArray {
     fn restore_from(&mut self, values: &[f64]) -> bool;
     /// How many values there are.
     fn count(&self) -> usize;
+    /// The Real variable `vr`, `None` for any other reference (the independent variable's
+    /// included: the FMI layer keeps it).
+    fn get_real(&self, vr: u32) -> Option<f64>;
+    /// Sets Real variable `vr`; `false` for any other reference.
+    fn set_real(&mut self, vr: u32, value: f64) -> bool;
     /// The Integer variable `vr`, `None` for any other reference.
     fn get_integer(&self, vr: u32) -> Option<i32>;
     /// Sets Integer variable `vr`; `false` for any other reference.

@@ -1,53 +1,9 @@
 //! The parts of an FMI 2.0 `modelDescription.xml` a Co-Simulation master needs: the model
 //! identifier, the GUID, the default experiment and the scalar variables (name, value reference,
-//! type, causality, variability, start value).
+//! type, causality, variability, start value), read by the shared schema
+//! (`pendulum-fmu-schema`).
 
-use quick_xml::events::{BytesStart, Event};
-use quick_xml::Reader;
-
-/// The base type of a scalar variable.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum VarType {
-    Real,
-    Integer,
-    Boolean,
-    String,
-    Enumeration,
-}
-
-impl VarType {
-    pub fn name(self) -> &'static str {
-        match self {
-            VarType::Real => "Real",
-            VarType::Integer => "Integer",
-            VarType::Boolean => "Boolean",
-            VarType::String => "String",
-            VarType::Enumeration => "Enumeration",
-        }
-    }
-}
-
-/// One `ScalarVariable`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Variable {
-    pub name: String,
-    pub value_reference: u32,
-    pub var_type: VarType,
-    /// `parameter`, `calculatedParameter`, `input`, `output`, `local`, `independent` (default `local`).
-    pub causality: String,
-    /// `constant`, `fixed`, `tunable`, `discrete`, `continuous` (default `continuous`).
-    pub variability: String,
-    pub initial: Option<String>,
-    pub start: Option<String>,
-}
-
-/// The `DefaultExperiment` element (every attribute optional).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct DefaultExperiment {
-    pub start_time: Option<f64>,
-    pub stop_time: Option<f64>,
-    pub step_size: Option<f64>,
-}
+pub use pendulum_fmu_schema::{DefaultExperiment, ScalarVariable as Variable, VarType};
 
 /// What the master reads from `modelDescription.xml`.
 #[derive(Clone, Debug, PartialEq)]
@@ -73,133 +29,20 @@ impl ModelDescription {
         self.variables.iter().filter(|v| v.causality == "output")
     }
 
-    /// Parses the text of a `modelDescription.xml`.
+    /// Parses the text of a `modelDescription.xml` (the shared schema's parser), refusing what
+    /// this master cannot run.
     pub fn parse(xml: &str) -> Result<ModelDescription, String> {
-        let mut reader = Reader::from_str(xml);
-        let mut root_seen = false;
-        let mut fmi_version = None;
-        let mut model_name = String::new();
-        let mut guid = None;
-        let mut model_identifier = None;
-        let mut can_handle_variable_step_size = false;
-        let mut default_experiment = DefaultExperiment::default();
-        let mut variables = Vec::new();
-        // The ScalarVariable being read (its attributes; the type element comes as a child).
-        let mut current: Option<Variable> = None;
-        let mut current_typed = false;
-        loop {
-            let event = reader
-                .read_event()
-                .map_err(|e| format!("modelDescription.xml is not well-formed XML: {e}"))?;
-            match event {
-                Event::Eof => break,
-                Event::Start(ref e) | Event::Empty(ref e) => {
-                    let is_empty = matches!(event, Event::Empty(_));
-                    let attrs = attributes(e)?;
-                    let get =
-                        |key: &str| attrs.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone());
-                    match e.name().as_ref() {
-                        b"fmiModelDescription" => {
-                            root_seen = true;
-                            fmi_version = get("fmiVersion");
-                            model_name = get("modelName").unwrap_or_default();
-                            guid = get("guid");
-                        }
-                        b"CoSimulation" => {
-                            model_identifier = get("modelIdentifier");
-                            can_handle_variable_step_size =
-                                get("canHandleVariableCommunicationStepSize")
-                                    .is_some_and(|v| v == "true" || v == "1");
-                        }
-                        b"DefaultExperiment" => {
-                            let number = |key: &str| -> Result<Option<f64>, String> {
-                                get(key)
-                                    .map(|v| {
-                                        v.trim().parse::<f64>().map_err(|_| {
-                                            format!(
-                                                "DefaultExperiment {key}=\"{v}\" is not a number"
-                                            )
-                                        })
-                                    })
-                                    .transpose()
-                            };
-                            default_experiment = DefaultExperiment {
-                                start_time: number("startTime")?,
-                                stop_time: number("stopTime")?,
-                                step_size: number("stepSize")?,
-                            };
-                        }
-                        b"ScalarVariable" => {
-                            let name = get("name").ok_or("a ScalarVariable has no name")?;
-                            let vr = get("valueReference").ok_or_else(|| {
-                                format!("ScalarVariable {name} has no valueReference")
-                            })?;
-                            let value_reference = vr.trim().parse::<u32>().map_err(|_| {
-                                format!("ScalarVariable {name}: valueReference=\"{vr}\" is not an unsigned integer")
-                            })?;
-                            let variable = Variable {
-                                name,
-                                value_reference,
-                                var_type: VarType::Real,
-                                causality: get("causality").unwrap_or_else(|| "local".into()),
-                                variability: get("variability")
-                                    .unwrap_or_else(|| "continuous".into()),
-                                initial: get("initial"),
-                                start: None,
-                            };
-                            if is_empty {
-                                return Err(format!(
-                                    "ScalarVariable {} has no type element (Real, Integer, ...)",
-                                    variable.name
-                                ));
-                            }
-                            current = Some(variable);
-                            current_typed = false;
-                        }
-                        name @ (b"Real" | b"Integer" | b"Boolean" | b"String" | b"Enumeration") => {
-                            if let Some(variable) = current.as_mut() {
-                                if !current_typed {
-                                    variable.var_type = match name {
-                                        b"Real" => VarType::Real,
-                                        b"Integer" => VarType::Integer,
-                                        b"Boolean" => VarType::Boolean,
-                                        b"String" => VarType::String,
-                                        _ => VarType::Enumeration,
-                                    };
-                                    variable.start = get("start");
-                                    current_typed = true;
-                                }
-                            }
-                        }
-                        _ => {}
-                    }
-                }
-                Event::End(ref e) if e.name().as_ref() == b"ScalarVariable" => {
-                    if let Some(variable) = current.take() {
-                        if !current_typed {
-                            return Err(format!(
-                                "ScalarVariable {} has no type element (Real, Integer, ...)",
-                                variable.name
-                            ));
-                        }
-                        variables.push(variable);
-                    }
-                }
-                _ => {}
-            }
-        }
-        if !root_seen {
-            return Err("modelDescription.xml has no fmiModelDescription element".into());
-        }
-        let fmi_version = fmi_version.ok_or("modelDescription.xml has no fmiVersion")?;
-        if !fmi_version.starts_with("2.") {
+        let md = pendulum_fmu_schema::ModelDescription::parse(xml).map_err(|e| e.to_string())?;
+        if !md.fmi_version.starts_with("2.") {
             return Err(format!(
-                "the FMU is FMI {fmi_version}; this master runs FMI 2.0 FMUs only"
+                "the FMU is FMI {}; this master runs FMI 2.0 FMUs only",
+                md.fmi_version
             ));
         }
-        let model_identifier = model_identifier.ok_or(
+        let co_simulation = md.co_simulation.ok_or(
             "the FMU does not support Co-Simulation (its model description has no CoSimulation element)",
         )?;
+        let model_identifier = co_simulation.interface.model_identifier;
         if model_identifier.is_empty()
             || !model_identifier
                 .chars()
@@ -210,29 +53,16 @@ impl ModelDescription {
             ));
         }
         Ok(ModelDescription {
-            fmi_version,
-            model_name,
-            guid: guid.ok_or("modelDescription.xml has no guid")?,
+            fmi_version: md.fmi_version,
+            model_name: md.model_name,
+            guid: md.guid,
             model_identifier,
-            can_handle_variable_step_size,
-            default_experiment,
-            variables,
+            can_handle_variable_step_size: co_simulation
+                .can_handle_variable_communication_step_size,
+            default_experiment: md.default_experiment,
+            variables: md.variables,
         })
     }
-}
-
-fn attributes(e: &BytesStart) -> Result<Vec<(String, String)>, String> {
-    e.attributes()
-        .map(|a| {
-            let a = a.map_err(|err| format!("modelDescription.xml: bad attribute: {err}"))?;
-            let key = String::from_utf8_lossy(a.key.as_ref()).into_owned();
-            let value = a
-                .unescape_value()
-                .map_err(|err| format!("modelDescription.xml: bad attribute {key}: {err}"))?
-                .into_owned();
-            Ok((key, value))
-        })
-        .collect()
 }
 
 #[cfg(test)]
