@@ -95,12 +95,6 @@ struct Unpacked {
     do_step: DoStep,
 }
 
-fn attribute(element: &str, name: &str) -> Option<String> {
-    let start = element.find(&format!(" {name}=\""))? + name.len() + 3;
-    let end = element[start..].find('"')? + start;
-    Some(element[start..end].to_string())
-}
-
 macro_rules! symbol {
     ($library:expr, $name:literal) => {{
         // SAFETY: an FMI 2.0 function of the FMU's binary, typed as in fmi2FunctionTypes.h; the
@@ -113,26 +107,17 @@ impl Unpacked {
     fn open(dir: &Path) -> Unpacked {
         let xml = std::fs::read_to_string(dir.join("modelDescription.xml"))
             .expect("modelDescription.xml");
-        let guid = attribute(&xml, "guid").expect("guid");
-        let identifier = xml
-            .split("<CoSimulation")
-            .nth(1)
-            .and_then(|e| attribute(e, "modelIdentifier"))
+        let description =
+            pendulum_fmu_schema::ModelDescription::parse(&xml).expect("modelDescription.xml");
+        let identifier = (description.co_simulation.as_ref())
+            .map(|cs| cs.interface.model_identifier.clone())
             .expect("CoSimulation modelIdentifier");
-        let mut states = [u32::MAX; 4];
-        for element in xml.split("<ScalarVariable").skip(1) {
-            let name = attribute(element, "name").unwrap_or_default();
-            let reference: u32 = attribute(element, "valueReference")
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(u32::MAX);
-            if let Some(i) = ["x", "x_dot", "theta", "theta_dot"]
-                .iter()
-                .position(|n| *n == name)
-            {
-                states[i] = reference;
-            }
-        }
-        assert!(states.iter().all(|&r| r != u32::MAX), "state variables");
+        let states = ["x", "x_dot", "theta", "theta_dot"].map(|name| {
+            (description.variable(name))
+                .unwrap_or_else(|| panic!("state variable {name}"))
+                .value_reference
+        });
+        let guid = description.guid;
         // A pythonfmu binary embeds CPython but does not link it: an importer that is not a
         // Python process must load libpython globally first (benches/run.sh passes its path).
         if let Some(libpython) = std::env::var_os("PENDULUM_LIBPYTHON") {

@@ -37,8 +37,9 @@ fn model_description_agrees_with_the_generated_code() {
     let mut guids = HashSet::new();
     for model in MODELS {
         let xml = model.xml();
+        let md = model.description();
         assert_eq!(
-            xml_guid(xml),
+            md.guid,
             model.guid(),
             "{model:?}: GUID constant vs packaged XML"
         );
@@ -56,29 +57,33 @@ fn model_description_agrees_with_the_generated_code() {
             guid.len() >= 32 && guid.chars().filter(|c| c.is_ascii_hexdigit()).count() >= 32,
             "{guid}"
         );
-        let cosim = tags(xml, "CoSimulation");
-        assert_eq!(cosim.len(), 1, "{model:?}: one CoSimulation element");
+        let cosim = md
+            .co_simulation
+            .as_ref()
+            .map(|c| c.interface.model_identifier.as_str());
+        assert_eq!(cosim, Some(model.identifier()), "{model:?}: CoSimulation");
         assert_eq!(
-            attribute(cosim[0], "modelIdentifier").as_deref(),
-            Some(model.identifier())
-        );
-        let me = tags(xml, "ModelExchange");
-        assert_eq!(
-            me.len(),
+            xml.matches("<CoSimulation").count(),
             1,
-            "{model:?}: one ModelExchange element beside CoSimulation"
+            "{model:?}: one CoSimulation element"
         );
+        let me = md
+            .model_exchange
+            .as_ref()
+            .map(|m| m.interface.model_identifier.as_str());
         assert_eq!(
-            attribute(me[0], "modelIdentifier").as_deref(),
+            me,
             Some(model.identifier()),
             "{model:?}: one modelIdentifier for both interfaces"
         );
         assert_eq!(
-            attribute(tags(xml, "fmiModelDescription")[0], "fmiVersion").as_deref(),
-            Some("2.0")
+            xml.matches("<ModelExchange").count(),
+            1,
+            "{model:?}: one ModelExchange element beside CoSimulation"
         );
+        assert_eq!(md.fmi_version, "2.0");
 
-        let xml_vars = model.variables();
+        let xml_vars = &md.variables;
         let code_vars = model.info().variables;
         assert_eq!(
             xml_vars.len(),
@@ -90,7 +95,8 @@ fn model_description_agrees_with_the_generated_code() {
         for (x, c) in xml_vars.iter().zip(code_vars) {
             assert_eq!(x.name, c.name, "{model:?}");
             assert_eq!(x.value_reference, c.value_reference, "{model:?} {}", x.name);
-            assert_eq!(x.start, c.start, "{model:?} {}: start", x.name);
+            assert_eq!(x.var_type.name(), c.kind.name(), "{model:?} {}", x.name);
+            assert_eq!(x.start_number(), c.start, "{model:?} {}: start", x.name);
             assert!(
                 names.insert(x.name.clone()),
                 "{model:?}: duplicate name {}",
@@ -103,9 +109,8 @@ fn model_description_agrees_with_the_generated_code() {
             );
             // The standard's rule: inputs, parameters and initial exact/approx have a start value;
             // calculated variables have none.
-            let needs_start = x.causality == "input"
-                || x.causality == "parameter"
-                || matches!(x.initial.as_deref(), Some("exact") | Some("approx"));
+            let needs_start = matches!(x.causality, Causality::Input | Causality::Parameter)
+                || matches!(x.initial, Some(Initial::Exact | Initial::Approx));
             assert_eq!(
                 needs_start,
                 x.start.is_some(),
@@ -113,7 +118,7 @@ fn model_description_agrees_with_the_generated_code() {
                 x.name
             );
         }
-        let cats = xml_log_categories(xml);
+        let cats = model.log_categories();
         for expected in [
             "logStatusWarning",
             "logStatusDiscard",
@@ -126,10 +131,26 @@ fn model_description_agrees_with_the_generated_code() {
                 "{model:?}: LogCategories lack {expected}"
             );
         }
-        let default = tags(xml, "DefaultExperiment");
-        assert_eq!(attribute(default[0], "startTime").as_deref(), Some("0"));
-        assert_eq!(attribute(default[0], "stopTime").as_deref(), Some("10"));
-        assert_eq!(attribute(default[0], "stepSize").as_deref(), Some("0.01"));
+        let default = md.default_experiment;
+        let info = model.info();
+        assert_eq!(
+            (default.start_time, default.stop_time, default.step_size),
+            (
+                Some(info.default_start_time),
+                Some(info.default_stop_time),
+                Some(info.default_step_size)
+            ),
+            "{model:?}: DefaultExperiment vs the generated constants"
+        );
+    }
+    // The pendulum FMUs' experiment: the paper's 10 s at 0.01 s.
+    for model in PENDULUM_MODELS {
+        let default = model.description().default_experiment;
+        assert_eq!(
+            (default.start_time, default.stop_time, default.step_size),
+            (Some(0.0), Some(10.0), Some(0.01)),
+            "{model:?}"
+        );
     }
     // The named constants agree with the XML.
     let p = Model::InvertedPendulum;
@@ -171,20 +192,14 @@ fn variables_and_defaults_are_the_issues() {
         ("terminal_weight", 0.0),
         ("h_riccati", 0.001),
     ];
-    let find = |model: Model, name: &str| {
-        model
-            .variables()
-            .into_iter()
-            .find(|v| v.name == name)
-            .unwrap_or_else(|| panic!("{model:?} lacks {name}"))
-    };
+    let find = |model: Model, name: &str| model.variable(name);
     let check = |model: Model, name: &str, causality: &str, start: Option<f64>| {
         let v = find(model, name);
         assert_eq!(v.causality, causality, "{model:?} {name}");
-        assert_eq!(v.start, start, "{model:?} {name}");
+        assert_eq!(v.start_number(), start, "{model:?} {name}");
     };
     for (name, value) in plant {
-        for model in MODELS {
+        for model in PENDULUM_MODELS {
             check(model, name, "parameter", Some(value));
             assert_eq!(find(model, name).variability, "fixed");
         }
@@ -204,7 +219,7 @@ fn variables_and_defaults_are_the_issues() {
         ("theta_dot", 0.0),
     ] {
         check(p, name, "output", Some(start));
-        assert_eq!(find(p, name).initial.as_deref(), Some("exact"));
+        assert_eq!(find(p, name).initial, Some(Initial::Exact));
     }
     check(p, "E", "output", None);
     let c = Model::LqrController;
@@ -239,17 +254,27 @@ fn start_values_read_back_in_initialization_mode() {
         assert_eq!(fmu.setup(0.0, Some(10.0)), fmi2OK);
         assert_eq!(fmu.enter_init(), fmi2OK);
         let vars = model.variables();
-        let vrs: Vec<u32> = vars.iter().map(|v| v.value_reference).collect();
-        let (status, values) = fmu.get_reals(&vrs);
-        assert_eq!(status, fmi2OK, "{model:?}: {:?}", fmu.records());
-        for (v, value) in vars.iter().zip(&values) {
+        let reals: Vec<u32> = (vars.iter())
+            .filter(|v| v.var_type == VarType::Real)
+            .map(|v| v.value_reference)
+            .collect();
+        let (status, _) = fmu.get_reals(&reals);
+        assert_eq!(
+            status,
+            fmi2OK,
+            "{model:?}: all Reals at once: {:?}",
+            fmu.records()
+        );
+        for v in vars.iter().filter(|v| v.var_type != VarType::String) {
+            let (status, value) = fmu.get_number(v);
+            assert_eq!(status, fmi2OK, "{model:?} {}: {:?}", v.name, fmu.records());
             assert!(
                 value.is_finite(),
                 "{model:?} {} = {value} in Initialization Mode",
                 v.name
             );
-            if let Some(start) = v.start {
-                assert_eq!(*value, start, "{model:?} {}: start value", v.name);
+            if let Some(start) = v.start_number() {
+                assert_eq!(value, start, "{model:?} {}: start value", v.name);
             }
         }
         assert_eq!(fmu.exit_init(), fmi2OK, "{model:?}: {:?}", fmu.records());

@@ -828,8 +828,8 @@ fn configure(fmu: &Fmu, variant: usize) {
             let moved: Vec<(u32, f64)> = m
                 .variables()
                 .iter()
-                .filter(|x| x.initial.as_deref() == Some("exact"))
-                .filter_map(|x| Some((x.value_reference, x.start? * (1.0 + 0.05 * v))))
+                .filter(|x| x.initial == Some(Initial::Exact))
+                .filter_map(|x| Some((x.value_reference, x.start_number()? * (1.0 + 0.05 * v))))
                 .collect();
             fmu.set_reals(&moved)
         }

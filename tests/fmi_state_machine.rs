@@ -10,7 +10,7 @@ use std::ffi::CString;
 
 /// Every record of `fmu` follows the logging contract.
 fn assert_log_contract(fmu: &Fmu) {
-    let categories = xml_log_categories(fmu.model.xml());
+    let categories = fmu.model.log_categories();
     for r in fmu.records() {
         assert_eq!(r.format, "%s", "{r:?}");
         assert_eq!(r.instance, fmu.name, "{r:?}");
@@ -212,8 +212,8 @@ fn error_state_and_reset() {
         let vars = model.variables();
         // Change every start value that may be changed before initialization.
         let mut changes = Vec::new();
-        for v in &vars {
-            if let Some(start) = v.start {
+        for v in vars.iter().filter(|v| v.var_type == VarType::Real) {
+            if let Some(start) = v.start_number() {
                 // Keep the parameters valid: scale up positive ones, shift the zero ones.
                 let new = if start > 0.0 {
                     start * 1.5
@@ -262,10 +262,10 @@ fn error_state_and_reset() {
             "{model:?}: ExitInitializationMode in Error"
         );
         assert_eq!(fmu.terminate(), fmi2Error, "{model:?}: Terminate in Error");
-        let input = vars
-            .iter()
-            .find(|v| v.causality == "input")
-            .expect("an input");
+        // An input where the model has one (else any Real: no variable may be set in Error).
+        let input = (vars.iter().find(|v| v.causality == "input"))
+            .or_else(|| vars.iter().find(|v| v.var_type == VarType::Real))
+            .expect("a Real variable");
         assert_eq!(
             fmu.set_reals(&[(input.value_reference, 1.0)]),
             fmi2Error,
@@ -285,12 +285,11 @@ fn error_state_and_reset() {
         assert_eq!(fmu.reset(), fmi2OK, "{model:?}: {:?}", fmu.records());
         assert_eq!(fmu.setup(0.0, None), fmi2OK);
         assert_eq!(fmu.enter_init(), fmi2OK);
-        let vrs: Vec<u32> = vars.iter().map(|v| v.value_reference).collect();
-        let (status, values) = fmu.get_reals(&vrs);
-        assert_eq!(status, fmi2OK);
-        for (v, value) in vars.iter().zip(&values) {
-            if let Some(start) = v.start {
-                assert_eq!(*value, start, "{model:?} {} after fmi2Reset", v.name);
+        for v in vars.iter().filter(|v| v.var_type != VarType::String) {
+            let (status, value) = fmu.get_number(v);
+            assert_eq!(status, fmi2OK, "{model:?} {}", v.name);
+            if let Some(start) = v.start_number() {
+                assert_eq!(value, start, "{model:?} {} after fmi2Reset", v.name);
             }
         }
         assert_eq!(fmu.exit_init(), fmi2OK);
@@ -743,7 +742,7 @@ fn set_debug_logging_switches_categories() {
 fn every_declared_category_is_accepted() {
     for model in MODELS {
         let fmu = Fmu::new(model);
-        for category in xml_log_categories(model.xml()) {
+        for category in model.log_categories() {
             assert_eq!(
                 fmu.set_debug_logging(true, &[category.as_str()]),
                 fmi2OK,

@@ -89,14 +89,39 @@ pub trait Model {
     /// As [`Model::values`], to restore them.
     fn values_mut(&mut self) -> &mut dyn ValueArray;
 
-    /// The value of `vr` (known to exist, never the independent variable: the FMI layer answers
-    /// that with its clock) at `clock`, computing calculated variables from the values set so
-    /// far. Fails when a value it needs is invalid (e.g. a parameter breaks its rule).
-    fn get_real(&mut self, vr: u32, clock: &Clock) -> Result<f64, ModelError>;
+    /// Computes the calculated variables that reading `vr` needs (e.g. the state derivatives)
+    /// from the values set so far, at `clock`, into the model's values. Fails when a value it
+    /// needs is invalid (e.g. a parameter breaks its rule). By default there are none: every
+    /// variable is read as stored.
+    fn calculate(&mut self, _vr: u32, _clock: &Clock) -> Result<(), ModelError> {
+        Ok(())
+    }
 
-    /// Stores `value` (finite) for `vr` (known to exist and to be settable now; never the
-    /// independent variable).
-    fn set_real(&mut self, vr: u32, value: f64);
+    /// The value of Real variable `vr` (known to exist, never the independent variable: the FMI
+    /// layer answers that with its clock) at `clock`: by default [`Model::calculate`], then the
+    /// stored value.
+    fn get_real(&mut self, vr: u32, clock: &Clock) -> Result<f64, ModelError> {
+        self.calculate(vr, clock)?;
+        self.values()
+            .get_real(vr)
+            .ok_or_else(|| format!("unknown value reference {vr}").into())
+    }
+
+    /// Stores `value` (finite) for Real variable `vr` (known to exist and to be settable now;
+    /// never the independent variable). By default a start parameter (`NAME_start`) sets its
+    /// variable too (setting the variable directly leaves the parameter: the last set wins);
+    /// then [`Model::values_set`].
+    fn set_real(&mut self, vr: u32, value: f64) {
+        self.values_mut().set_real(vr, value);
+        let info = self.info();
+        if let Some((_, state)) = info.start_parameters.iter().find(|(p, _)| *p == vr) {
+            self.values_mut().set_real(*state, value);
+        }
+        self.values_set();
+    }
+
+    /// Called after a value was set (e.g. to mark a cache stale); nothing by default.
+    fn values_set(&mut self) {}
 
     /// End of initialization: validate every parameter and prepare the step (e.g. the gain).
     fn exit_initialization(&mut self, clock: &Clock) -> Result<(), ModelError>;
@@ -125,6 +150,7 @@ pub trait Model {
     /// Stores `value` for Integer variable `vr` (known to be one and settable now).
     fn set_integer(&mut self, vr: u32, value: i32) {
         self.values_mut().set_integer(vr, value);
+        self.values_set();
     }
 
     /// The Boolean variable `vr` (known to be one) at `clock`; by default its stored value.
@@ -137,6 +163,7 @@ pub trait Model {
     /// Stores `value` for Boolean variable `vr` (known to be one and settable now).
     fn set_boolean(&mut self, vr: u32, value: bool) {
         self.values_mut().set_boolean(vr, value);
+        self.values_set();
     }
 
     /// The String variable `vr` (known to be one) at `clock`; by default its stored value.
@@ -150,6 +177,7 @@ pub trait Model {
     /// Stores `value` for String variable `vr` (known to be one and settable now).
     fn set_string(&mut self, vr: u32, value: &str) {
         self.values_mut().set_string(vr, value);
+        self.values_set();
     }
 
     /// Model Exchange: the event indicators at `clock` into `out` (as many as the description's

@@ -24,7 +24,7 @@ impl InvertedPendulum {
 impl Model for InvertedPendulum {
     value_hooks!();
 
-    fn get_real(&mut self, r: u32, _clock: &Clock) -> Result<f64, ModelError> {
+    fn calculate(&mut self, r: u32, _clock: &Clock) -> Result<(), ModelError> {
         let v = &mut self.values;
         if r == vr::E || position(INFO.derivatives, r).is_some() {
             let plant = cart_pole_of!(v);
@@ -35,17 +35,7 @@ impl Model for InvertedPendulum {
             plant.derivatives(&w, v.F, &mut dw);
             [v.der_x, v.der_x_dot, v.der_theta, v.der_theta_dot] = dw;
         }
-        self.values
-            .get(r)
-            .ok_or_else(|| format!("unknown value reference {r}").into())
-    }
-
-    fn set_real(&mut self, r: u32, value: f64) {
-        self.values.set(r, value);
-        // theta_start sets theta too; theta set directly leaves theta_start: the last set wins.
-        if let Some(state) = Values::set_by_start_parameter(r) {
-            self.values.set(state, value);
-        }
+        Ok(())
     }
 
     fn exit_initialization(&mut self, _clock: &Clock) -> Result<(), ModelError> {

@@ -21,7 +21,7 @@ pub struct InvertedPendulumLqr {
 impl Model for InvertedPendulumLqr {
     value_hooks!();
 
-    fn get_real(&mut self, r: u32, clock: &Clock) -> Result<f64, ModelError> {
+    fn calculate(&mut self, r: u32, clock: &Clock) -> Result<(), ModelError> {
         let v = &mut self.values;
         if r == vr::E {
             let plant = cart_pole_of!(v);
@@ -50,17 +50,7 @@ impl Model for InvertedPendulumLqr {
             [v.K_x, v.K_x_dot, v.K_theta, v.K_theta_dot] = schedule.gain_at(clock.now);
             v.F = schedule.control(clock.now, &state_of!(v), &[v.x_ref, 0.0, 0.0, 0.0]);
         }
-        v.get(r)
-            .ok_or_else(|| format!("unknown value reference {r}").into())
-    }
-
-    fn set_real(&mut self, r: u32, value: f64) {
-        self.gain.values_changed();
-        self.values.set(r, value);
-        // theta_start sets theta too; theta set directly leaves theta_start: the last set wins.
-        if let Some(state) = Values::set_by_start_parameter(r) {
-            self.values.set(state, value);
-        }
+        Ok(())
     }
 
     fn exit_initialization(&mut self, clock: &Clock) -> Result<(), ModelError> {

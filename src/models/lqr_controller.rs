@@ -18,7 +18,7 @@ pub struct LqrController {
 impl Model for LqrController {
     value_hooks!();
 
-    fn get_real(&mut self, r: u32, clock: &Clock) -> Result<f64, ModelError> {
+    fn calculate(&mut self, r: u32, clock: &Clock) -> Result<(), ModelError> {
         if matches!(
             r,
             vr::F | vr::K_x | vr::K_x_dot | vr::K_theta | vr::K_theta_dot
@@ -30,14 +30,7 @@ impl Model for LqrController {
             [v.K_x, v.K_x_dot, v.K_theta, v.K_theta_dot] = schedule.gain_at(clock.now);
             v.F = schedule.control(clock.now, &state_of!(v), &[v.x_ref, 0.0, 0.0, 0.0]);
         }
-        self.values
-            .get(r)
-            .ok_or_else(|| format!("unknown value reference {r}").into())
-    }
-
-    fn set_real(&mut self, r: u32, value: f64) {
-        self.gain.values_changed();
-        self.values.set(r, value);
+        Ok(())
     }
 
     fn exit_initialization(&mut self, clock: &Clock) -> Result<(), ModelError> {

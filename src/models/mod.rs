@@ -256,10 +256,14 @@ macro_rules! state_of {
 }
 pub(crate) use state_of;
 
-/// The FMU-state hooks of a controller model (one with a field `gain`): beyond its values, the
-/// one-warning flag; a restored model re-checks its gain schedule.
+/// The hooks of a controller model (one with a field `gain`): a value set or restored makes it
+/// re-check its gain schedule; an FMU state holds, beyond its values, the one-warning flag.
 macro_rules! controller_state_hooks {
     () => {
+        fn values_set(&mut self) {
+            self.gain.values_changed();
+        }
+
         fn extra_state(&self) -> Vec<f64> {
             vec![f64::from(u8::from(self.gain.warned_beyond_horizon))]
         }

@@ -547,6 +547,14 @@ pub const MODELS: [Model; pendulum_fmu::models::MODEL_IDENTIFIERS.len()] = {
     models
 };
 
+/// The cart-pole FMUs, for the tests of what they share (their parameters, their experiment);
+/// a test of what every model does iterates [`MODELS`].
+pub const PENDULUM_MODELS: [Model; 3] = [
+    Model::InvertedPendulum,
+    Model::LqrController,
+    Model::InvertedPendulumLqr,
+];
+
 impl Model {
     pub const InvertedPendulum: Model = Model {
         identifier: "InvertedPendulum",
@@ -577,110 +585,45 @@ impl Model {
         self.info().model_description_xml
     }
 
-    /// The variables as the model description declares them (hand-parsed from the XML).
-    pub fn variables(self) -> Vec<XmlVariable> {
-        xml_variables(self.xml())
+    /// The packaged model description, read by the shared schema (`pendulum-fmu-schema`).
+    pub fn description(self) -> ModelDescription {
+        ModelDescription::parse(self.xml()).unwrap_or_else(|e| panic!("{}: {e}", self.identifier()))
+    }
+
+    /// The variables as the model description declares them.
+    pub fn variables(self) -> Vec<ScalarVariable> {
+        self.description().variables
+    }
+
+    /// The variable called `name`, from the XML.
+    pub fn variable(self, name: &str) -> ScalarVariable {
+        self.variables()
+            .into_iter()
+            .find(|v| v.name == name)
+            .unwrap_or_else(|| panic!("{} has no variable {name}", self.identifier()))
     }
 
     /// The start value of `name`, from the XML.
     pub fn start(self, name: &str) -> f64 {
-        self.variables()
-            .into_iter()
-            .find(|v| v.name == name)
-            .and_then(|v| v.start)
+        self.variable(name)
+            .start_number()
             .unwrap_or_else(|| panic!("{} has no start value for {name}", self.identifier()))
     }
 
     /// The value reference of `name`, from the XML.
     pub fn vr(self, name: &str) -> u32 {
-        self.variables()
-            .iter()
-            .find(|v| v.name == name)
-            .unwrap_or_else(|| panic!("{} has no variable {name}", self.identifier()))
-            .value_reference
+        self.variable(name).value_reference
+    }
+
+    /// The category names of the XML's LogCategories.
+    pub fn log_categories(self) -> Vec<String> {
+        let categories = self.description().log_categories;
+        categories.into_iter().map(|c| c.name).collect()
     }
 }
 
-// ---------------------------------------------------------------------------------------------
-// A tiny hand parser of the model description (independent of build.rs's quick-xml parse).
-
-#[derive(Clone, Debug, PartialEq)]
-pub struct XmlVariable {
-    pub name: String,
-    pub value_reference: u32,
-    pub causality: String,
-    pub variability: String,
-    pub initial: Option<String>,
-    pub start: Option<f64>,
-}
-
-/// The value of `name="..."` inside one tag's text (attribute names are matched whole).
-pub fn attribute(tag: &str, name: &str) -> Option<String> {
-    let needle = format!(" {name}=\"");
-    let normalised = tag.replace(['\n', '\t', '\r'], " ");
-    let start = normalised.find(&needle)? + needle.len();
-    let end = normalised[start..].find('"')? + start;
-    Some(normalised[start..end].to_string())
-}
-
-/// The text of every opening tag `<name ...>` (or `<name .../>`).
-pub fn tags<'a>(xml: &'a str, name: &str) -> Vec<&'a str> {
-    let open = format!("<{name}");
-    let mut out = Vec::new();
-    let mut rest = xml;
-    while let Some(i) = rest.find(&open) {
-        let after = &rest[i + open.len()..];
-        if after.starts_with([' ', '\n', '\t', '\r', '>', '/']) {
-            let end = after.find('>').expect("unterminated tag");
-            out.push(&rest[i..i + open.len() + end + 1]);
-        }
-        rest = &rest[i + open.len()..];
-    }
-    out
-}
-
-pub fn xml_variables(xml: &str) -> Vec<XmlVariable> {
-    let mut out = Vec::new();
-    let mut rest = xml;
-    while let Some(i) = rest.find("<ScalarVariable") {
-        let block_end = rest[i..]
-            .find("</ScalarVariable>")
-            .expect("unterminated ScalarVariable")
-            + i;
-        let block = &rest[i..block_end];
-        let head = tags(block, "ScalarVariable")[0];
-        let real = tags(block, "Real");
-        assert_eq!(
-            real.len(),
-            1,
-            "every variable of these FMUs is a Real: {block}"
-        );
-        out.push(XmlVariable {
-            name: attribute(head, "name").expect("name"),
-            value_reference: attribute(head, "valueReference")
-                .expect("valueReference")
-                .parse()
-                .expect("vr"),
-            causality: attribute(head, "causality").unwrap_or_else(|| "local".into()),
-            variability: attribute(head, "variability").unwrap_or_else(|| "continuous".into()),
-            initial: attribute(head, "initial"),
-            start: attribute(real[0], "start").map(|s| s.parse().expect("start is a number")),
-        });
-        rest = &rest[block_end..];
-    }
-    out
-}
-
-pub fn xml_log_categories(xml: &str) -> Vec<String> {
-    tags(xml, "Category")
-        .iter()
-        .map(|t| attribute(t, "name").expect("Category name"))
-        .collect()
-}
-
-pub fn xml_guid(xml: &str) -> String {
-    attribute(tags(xml, "fmiModelDescription")[0], "guid").expect("guid")
-}
+#[allow(unused_imports)]
+pub use pendulum_fmu_schema::{Causality, Initial, ModelDescription, ScalarVariable, VarType};
 
 // ---------------------------------------------------------------------------------------------
 // One instance.
@@ -830,6 +773,24 @@ impl Fmu {
         let status =
             unsafe { (self.api.fmi2GetReal)(self.c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) };
         (status, values)
+    }
+
+    /// The value of a Real, Integer or Boolean variable as a number (a Boolean as 0 or 1)
+    /// through its type's `fmi2Get*`, and the status.
+    pub fn get_number(&self, v: &ScalarVariable) -> (fmi2Status, f64) {
+        let vr = [v.value_reference];
+        if v.var_type == VarType::Real {
+            let (status, values) = self.get_reals(&vr);
+            return (status, values[0]);
+        }
+        let get = match v.var_type {
+            VarType::Boolean => self.api.fmi2GetBoolean,
+            _ => self.api.fmi2GetInteger,
+        };
+        let mut number: c_int = 0;
+        // SAFETY: one reference and room for one value (fmi2Boolean and fmi2Integer are both int).
+        let status = unsafe { get(self.c, vr.as_ptr(), 1, &mut number) };
+        (status, f64::from(number))
     }
 
     /// The value of `name`, asserting fmi2OK.

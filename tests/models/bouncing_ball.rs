@@ -38,18 +38,13 @@ impl BouncingBall {
 impl Model for BouncingBall {
     value_hooks!();
 
-    fn get_real(&mut self, r: u32, _clock: &Clock) -> Result<f64, ModelError> {
+    fn calculate(&mut self, r: u32, _clock: &Clock) -> Result<(), ModelError> {
         let moving = self.moving();
         let v = &mut self.values;
         if r == vr::der_h || r == vr::der_v {
             (v.der_h, v.der_v) = if moving { (v.v, -v.g) } else { (0.0, 0.0) };
         }
-        v.get(r)
-            .ok_or_else(|| format!("unknown value reference {r}").into())
-    }
-
-    fn set_real(&mut self, r: u32, value: f64) {
-        self.values.set(r, value);
+        Ok(())
     }
 
     fn exit_initialization(&mut self, _clock: &Clock) -> Result<(), ModelError> {
