@@ -48,14 +48,17 @@ fn to_init(f: &Fmu) {
 
 /// The last output of a model that has no start value (calculated): `E` of the plants, `F` of
 /// the controller.
-fn calculated_output(model: Model) -> String {
-    model
-        .variables()
-        .into_iter()
-        .rev()
-        .find(|v| v.causality == "output" && v.start.is_none())
-        .unwrap_or_else(|| panic!("{model:?} has no calculated output"))
-        .name
+fn calculated_output(model: Model) -> Option<String> {
+    let variables = model.variables().into_iter().rev();
+    let mut outputs = variables.filter(|v| v.causality == "output" && v.start.is_none());
+    outputs.next().map(|v| v.name)
+}
+
+/// The model's first fixed parameter (`M` of the cart-pole FMUs), if it has one.
+fn fixed_parameter(model: Model) -> Option<String> {
+    let mut fixed = (model.variables().into_iter())
+        .filter(|v| v.causality == "parameter" && v.variability == "fixed");
+    fixed.next().map(|v| v.name)
 }
 
 #[test]
@@ -91,34 +94,42 @@ fn calls_out_of_order_are_refused_and_named() {
             assert_eq!(f.terminate(), fmi2OK);
             f.do_step(0.0, 0.01)
         });
-        // A fixed parameter after initialization.
-        refused(model, "fmi2SetReal", |f| {
-            f.initialize();
-            f.set("M", 1.0)
-        });
-        // A calculated output, in every state where fmi2SetReal is allowed at all.
-        let output = calculated_output(model);
-        let output = output.as_str();
-        refused(model, "fmi2SetReal", |f| f.set(output, 1.0));
-        refused(model, "fmi2SetReal", |f| {
-            to_init(f);
-            f.set(output, 1.0)
-        });
-        refused(model, "fmi2SetReal", |f| {
-            f.initialize();
-            f.set(output, 1.0)
-        });
-        // The message names the variable.
-        let fmu = Fmu::new(model);
-        fmu.initialize();
-        assert_eq!(fmu.set("M", 2.0), fmi2Error);
-        assert!(
-            fmu.records_with(fmi2Error)
-                .iter()
-                .any(|r| names_word(&r.message, "M")),
-            "{:?}",
-            fmu.records()
-        );
+        if let Some(output) = calculated_output(model) {
+            // A calculated output, in every state where fmi2SetReal is allowed at all.
+            let output = output.as_str();
+            refused(model, "fmi2SetReal", |f| f.set(output, 1.0));
+            refused(model, "fmi2SetReal", |f| {
+                to_init(f);
+                f.set(output, 1.0)
+            });
+            refused(model, "fmi2SetReal", |f| {
+                f.initialize();
+                f.set(output, 1.0)
+            });
+        }
+        if let Some(parameter) = fixed_parameter(model) {
+            // A fixed parameter after initialization, refused with a message naming it.
+            let parameter = parameter.as_str();
+            refused(model, "fmi2SetReal", |f| {
+                f.initialize();
+                f.set(parameter, 1.0)
+            });
+            let fmu = Fmu::new(model);
+            fmu.initialize();
+            assert_eq!(fmu.set(parameter, 2.0), fmi2Error);
+            assert!(
+                fmu.records_with(fmi2Error)
+                    .iter()
+                    .any(|r| names_word(&r.message, parameter)),
+                "{:?}",
+                fmu.records()
+            );
+        }
+    }
+    // Every cart-pole FMU has both (M and its calculated outputs).
+    for model in PENDULUM_MODELS {
+        assert_eq!(fixed_parameter(model).as_deref(), Some("M"));
+        assert!(calculated_output(model).is_some(), "{model:?}");
     }
     // Outputs with initial="exact" are start values: settable up to Initialization Mode, not after.
     for model in [Model::InvertedPendulum, Model::InvertedPendulumLqr] {
@@ -431,7 +442,14 @@ fn null_component_and_null_arrays() {
             "{:?}",
             fmu.records()
         );
-        let vr = [0u32, 1];
+        // Two Real variables with start values (`M`, `m` of the cart-pole FMUs).
+        let started: Vec<(u32, f64)> = (model.variables().iter())
+            .filter(|v| v.var_type == VarType::Real)
+            .filter_map(|v| Some((v.value_reference, v.start_number()?)))
+            .take(2)
+            .collect();
+        let vr = [started[0].0, started[1].0];
+        let starts = [started[0].1, started[1].1];
         type Call = (&'static str, Box<dyn Fn(fmi2Component) -> fmi2Status>);
         let calls: Vec<Call> = vec![
             (
@@ -484,11 +502,7 @@ fn null_component_and_null_arrays() {
             to_init(&fmu);
             let (status, values) = fmu.get_reals(&vr);
             assert_eq!(status, fmi2OK);
-            assert_eq!(
-                values,
-                [0.5, 0.2],
-                "{model:?}: M, m keep their start values"
-            );
+            assert_eq!(values, starts, "{model:?}: {vr:?} keep their start values");
         }
     }
 }
@@ -843,21 +857,25 @@ fn set_real_of_time_is_refused_and_changes_nothing() {
             f.run(0.5, 0.1, 1);
         }),
     ];
+    for model in PENDULUM_MODELS {
+        assert!(model.variables().iter().any(|v| v.causality == "input"));
+    }
     for model in MODELS {
-        // The last input: `F` of the plant, `x_ref` of the controller, `F_disturbance` of the loop.
-        let input = &model
-            .variables()
-            .into_iter()
-            .rev()
+        // The last input, if any: `F` of the plant, `x_ref` of the controller, `F_disturbance`
+        // of the loop; set with time in one call.
+        let input = (model.variables().into_iter().rev())
             .find(|v| v.causality == "input")
-            .unwrap_or_else(|| panic!("{model:?} has no input"))
-            .name;
+            .map(|v| v.name);
+        let read: Vec<&str> = ["time"].into_iter().chain(input.as_deref()).collect();
+        let batch: Vec<(u32, f64)> = (input.iter().map(|i| (model.vr(i), 0.75)))
+            .chain([(model.vr("time"), 3.0)])
+            .collect();
         for (state, to) in reach {
             let fmu = Fmu::new(model);
             to(&fmu);
-            let before = (state != "Instantiated").then(|| fmu.get_all(&["time", input]));
+            let before = (state != "Instantiated").then(|| fmu.get_all(&read));
             fmu.clear_log();
-            let status = fmu.set_reals(&[(model.vr(input), 0.75), (model.vr("time"), 3.0)]);
+            let status = fmu.set_reals(&batch);
             assert_eq!(status, fmi2Error, "{model:?} in {state}");
             let errors = fmu.assert_error_logged("fmi2SetReal");
             assert!(
@@ -867,11 +885,7 @@ fn set_real_of_time_is_refused_and_changes_nothing() {
                 "{model:?} in {state}: {errors:?}"
             );
             if let Some(before) = before {
-                assert_eq!(
-                    fmu.get_all(&["time", input]),
-                    before,
-                    "{model:?} in {state}"
-                );
+                assert_eq!(fmu.get_all(&read), before, "{model:?} in {state}");
             }
             // Alone, too.
             assert_eq!(fmu.reset(), fmi2OK);

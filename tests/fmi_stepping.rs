@@ -341,7 +341,8 @@ fn has(model: Model, name: &str) -> bool {
 #[test]
 fn invalid_parameters_are_refused_naming_the_parameter() {
     let mut checked = 0;
-    for model in MODELS {
+    // The cart-pole's parameter rules, on the FMUs that have its parameters.
+    for model in PENDULUM_MODELS {
         for &(name, value) in INVALID {
             if !has(model, name) {
                 continue;
