@@ -1,4 +1,4 @@
-"""Fixtures for the fmpy test suite: the three exported FMUs (target/fmu/*.fmu).
+"""Fixtures for the fmpy test suite: the exported FMUs (target/fmu/*.fmu).
 
 The FMUs are written by `cargo run --release -- export` (tests/run.sh does it before pytest).
 A missing FMU makes the tests that need it fail loudly (an error at setup).
@@ -79,13 +79,15 @@ def closed_loop_fmu(_unzip_root):
 
 
 @pytest.fixture(scope="session")
-def all_fmus(plant_fmu, controller_fmu, closed_loop_fmu):
-    return {f.name: f for f in (plant_fmu, controller_fmu, closed_loop_fmu)}
+def all_fmus(plant_fmu, controller_fmu, closed_loop_fmu, _unzip_root):
+    """Every exported FMU (one per modelDescription/*.xml), by name."""
+    named = {f.name: f for f in (plant_fmu, controller_fmu, closed_loop_fmu)}
+    return {name: named.get(name) or _load(name, _unzip_root) for name in MODELS}
 
 
 @pytest.fixture(params=MODELS)
 def any_fmu(request, all_fmus):
-    """Each of the three FMUs in turn."""
+    """Each FMU in turn."""
     return all_fmus[request.param]
 
 

@@ -81,8 +81,11 @@ def test_fmpy_command_line_simulates_each_fmu_as_it_is(model, tmp_path):
     assert run.returncode == 0, run.stdout + run.stderr
     lines = out.read_text().strip().splitlines()
     assert lines[0].startswith('"time"')
+    from fmpy import read_model_description
+
+    stop_time = float(read_model_description(str(FMU_DIR / f"{model}.fmu")).defaultExperiment.stopTime)
     last_time = float(lines[-1].split(",")[0])
-    assert abs(last_time - 10.0) < 1e-9  # the DefaultExperiment's stop time
+    assert abs(last_time - stop_time) < 1e-9  # the DefaultExperiment's stop time
     assert "nan" not in out.read_text().lower()
 
 

@@ -47,6 +47,7 @@ KINDS = {
 FRICTION = {"b": 0.3, "c": 0.05}
 FINITE_HORIZON = {"horizon": 1.5, "terminal_weight": 2.0, "h_riccati": 0.01}
 START = {"x_start": 0.2, "x_dot_start": -0.5, "theta_start": 0.4, "theta_dot_start": -0.3}
+# Each model is probed at its start values ({}); the cart-pole FMUs at a second point too.
 OPERATING_POINTS = {
     "InvertedPendulum": [{}, {**FRICTION, **START, "F": 1.5}],
     "LqrController": [
@@ -232,7 +233,7 @@ def test_initial_unknowns_depend_on_exactly_the_declared_knowns(all_fmus, model)
             return p.values(unknowns)
 
     for interface in (CS, ME):
-        for n, point in enumerate(OPERATING_POINTS[model]):
+        for n, point in enumerate(OPERATING_POINTS.get(model, [{}])):
             base = initial_values(interface, point)
             with Probe(fmu, interface) as p:
                 p.set(**point)
@@ -259,7 +260,7 @@ def test_outputs_and_derivatives_depend_on_exactly_the_declared_knowns(all_fmus,
         # fmi2GetDirectionalDerivative's unknowns: outputs, and in Model Exchange the derivatives.
         with_partials = [u.variable.name for u in md.outputs] + (
             [u.variable.name for u in md.derivatives] if interface == ME else [])
-        for n, point in enumerate(OPERATING_POINTS[model]):
+        for n, point in enumerate(OPERATING_POINTS.get(model, [{}])):
             where = f"{interface}, point {n}"
             with Probe(fmu, interface) as p:
                 p.set(**point)

@@ -74,7 +74,9 @@ def test_validate_fmu_reports_no_problem(any_fmu):
     assert problems == [], f"{any_fmu.name}: fmpy found problems:\n" + "\n".join(problems)
 
 
-def test_model_description_variables(any_fmu):
+def test_model_description_follows_the_standard_and_our_interfaces(any_fmu):
+    """Every FMU, from its own description: both interfaces, unique value references, a start
+    value exactly where FMI 2.0 requires one, the independent variable without initial."""
     md = any_fmu.md
     assert md.fmiVersion == "2.0"
     assert md.modelName == any_fmu.name
@@ -82,11 +84,22 @@ def test_model_description_variables(any_fmu):
     assert md.modelExchange is not None and md.modelExchange.modelIdentifier == any_fmu.name
     assert md.coSimulation.canHandleVariableCommunicationStepSize
     assert not md.coSimulation.canBeInstantiatedOnlyOncePerProcess
-    expected = EXPECTED[any_fmu.name]
-    got = {v.name: v for v in md.modelVariables}
-    assert sorted(got) == sorted(expected), f"{any_fmu.name}: variable set differs"
     vrs = [v.valueReference for v in md.modelVariables]
     assert len(set(vrs)) == len(vrs), "value references must be unique"
+    for v in md.modelVariables:
+        needs_start = v.causality in ("input", "parameter") or v.initial in ("exact", "approx")
+        assert (v.start is not None) == needs_start, f"{v.name}: start {v.start!r}"
+        if v.causality == "independent":
+            assert v.initial is None, f"{v.name}: the independent variable has no initial attribute"
+
+
+@pytest.mark.parametrize("model", sorted(EXPECTED))
+def test_model_description_variables(model, all_fmus):
+    """The cart-pole FMUs' variables, the contract users script against."""
+    md = all_fmus[model].md
+    expected = EXPECTED[model]
+    got = {v.name: v for v in md.modelVariables}
+    assert sorted(got) == sorted(expected), f"{model}: variable set differs"
     for name, (causality, variability, initial, start) in expected.items():
         v = got[name]
         assert v.type == "Real", name
@@ -107,7 +120,7 @@ def test_model_description_variables(any_fmu):
 def test_model_structure_lists_outputs_and_controller_dependencies(any_fmu):
     md = any_fmu.md
     outputs = {u.variable.name: u for u in md.outputs}
-    expected_outputs = {n for n, e in EXPECTED[any_fmu.name].items() if e[0] == "output"}
+    expected_outputs = {v.name for v in md.modelVariables if v.causality == "output"}
     assert set(outputs) == expected_outputs
     if any_fmu.name == "LqrController":
         deps = {d.name for d in outputs["F"].dependencies}
@@ -149,13 +162,25 @@ def test_time_is_appended_last_as_the_one_independent_variable(any_fmu):
     independent = [v for v in md.modelVariables if v.causality == "independent"]
     assert [v.name for v in independent] == ["time"]
     assert md.modelVariables[-1] is independent[0]
-    assert independent[0].valueReference == TIME_VR[any_fmu.name]
     assert independent[0].valueReference == max(v.valueReference for v in md.modelVariables[:-1]) + 1
+
+
+@pytest.mark.parametrize("model", sorted(TIME_VR))
+def test_time_keeps_its_value_reference(model, all_fmus):
+    (time,) = [v for v in all_fmus[model].md.modelVariables if v.causality == "independent"]
+    assert time.valueReference == TIME_VR[model]
 
 
 def test_default_experiment(any_fmu):
     de = any_fmu.md.defaultExperiment
     assert de is not None
+    assert float(de.startTime) < float(de.stopTime)
+    assert 0 < float(de.stepSize) <= float(de.stopTime) - float(de.startTime)
+
+
+@pytest.mark.parametrize("model", sorted(EXPECTED))
+def test_the_cart_pole_fmus_default_experiment_is_the_papers(model, all_fmus):
+    de = all_fmus[model].md.defaultExperiment
     assert float(de.startTime) == 0.0
     assert float(de.stopTime) == 10.0
     assert float(de.stepSize) == 0.01
@@ -165,7 +190,7 @@ def test_each_fmu_has_its_own_guid(all_fmus):
     guids = {name: f.md.guid for name, f in all_fmus.items()}
     for name, guid in guids.items():
         assert guid and "@GUID@" not in guid, (name, guid)
-    assert len(set(guids.values())) == 3, guids
+    assert len(set(guids.values())) == len(MODELS) >= 3, guids
 
 
 def test_packaged_description_matches_source_of_truth(any_fmu, tmp_path):
