@@ -3,8 +3,8 @@
 use super::{vr, Values, INFO};
 use crate::fmi2::{Clock, Model, ModelError, StepOutcome};
 use crate::models::{
-    cart_pole_of, completed, divergence_reason, integrate_step, position, state_of,
-    state_output_partial, value_hooks, LargeSubstepWarning,
+    cart_pole_of, integrate_step, position, state_of, state_output_partial, step_outcome,
+    value_hooks, LargeSubstepWarning,
 };
 use crate::physics::cartpole::{check_parameter, DrivenCartPole, Rule};
 
@@ -61,13 +61,7 @@ impl Model for InvertedPendulum {
         )?;
         [v.x, v.x_dot, v.theta, v.theta_dot] = w;
         let h = v.h;
-        Ok(match result {
-            Ok(()) => completed([self.large_substep.check(step, h)]),
-            Err(t) => StepOutcome::Diverged {
-                last_successful_time: t,
-                reason: divergence_reason(t),
-            },
-        })
+        Ok(step_outcome(result, || [self.large_substep.check(step, h)]))
     }
 
     fn partial_derivative(

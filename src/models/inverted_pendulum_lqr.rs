@@ -4,8 +4,8 @@
 use super::{vr, Values, INFO};
 use crate::fmi2::{Clock, Model, ModelError, StepOutcome};
 use crate::models::{
-    cart_pole_of, completed, controller_state_hooks, divergence_reason, integrate_step,
-    lqr_design_of, position, state_of, state_output_partial, value_hooks, GainCache,
+    cart_pole_of, controller_outputs, controller_state_hooks, integrate_step, lqr_design_of,
+    position, state_of, state_output_partial, step_outcome, value_hooks, GainCache,
     LargeSubstepWarning,
 };
 use crate::physics::cartpole::{check_parameter, DrivenCartPole, Rule};
@@ -40,16 +40,7 @@ impl Model for InvertedPendulumLqr {
             plant.derivatives(&w, force, &mut dw);
             [v.der_x, v.der_x_dot, v.der_theta, v.der_theta_dot] = dw;
         }
-        if matches!(
-            r,
-            vr::F | vr::K_x | vr::K_x_dot | vr::K_theta | vr::K_theta_dot
-        ) {
-            let schedule =
-                self.gain
-                    .schedule(&cart_pole_of!(v), &lqr_design_of!(v), clock.start)?;
-            [v.K_x, v.K_x_dot, v.K_theta, v.K_theta_dot] = schedule.gain_at(clock.now);
-            v.F = schedule.control(clock.now, &state_of!(v), &[v.x_ref, 0.0, 0.0, 0.0]);
-        }
+        controller_outputs!(self, r, clock);
         Ok(())
     }
 
@@ -88,16 +79,12 @@ impl Model for InvertedPendulumLqr {
         )?;
         [v.x, v.x_dot, v.theta, v.theta_dot] = w;
         let h = v.h;
-        Ok(match result {
-            Ok(()) => completed([
+        Ok(step_outcome(result, || {
+            [
                 self.gain.beyond_horizon_warning(time + step),
                 self.large_substep.check(step, h),
-            ]),
-            Err(t) => StepOutcome::Diverged {
-                last_successful_time: t,
-                reason: divergence_reason(t),
-            },
-        })
+            ]
+        }))
     }
 
     controller_state_hooks!();

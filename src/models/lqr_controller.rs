@@ -6,7 +6,8 @@
 use super::{vr, Values, INFO};
 use crate::fmi2::{Clock, Model, ModelError, StepOutcome};
 use crate::models::{
-    cart_pole_of, controller_state_hooks, lqr_design_of, state_of, value_hooks, GainCache,
+    cart_pole_of, controller_outputs, controller_state_hooks, lqr_design_of, state_of, value_hooks,
+    GainCache,
 };
 
 #[derive(Default)]
@@ -19,17 +20,7 @@ impl Model for LqrController {
     value_hooks!();
 
     fn calculate(&mut self, r: u32, clock: &Clock) -> Result<(), ModelError> {
-        if matches!(
-            r,
-            vr::F | vr::K_x | vr::K_x_dot | vr::K_theta | vr::K_theta_dot
-        ) {
-            let v = &mut self.values;
-            let schedule =
-                self.gain
-                    .schedule(&cart_pole_of!(v), &lqr_design_of!(v), clock.start)?;
-            [v.K_x, v.K_x_dot, v.K_theta, v.K_theta_dot] = schedule.gain_at(clock.now);
-            v.F = schedule.control(clock.now, &state_of!(v), &[v.x_ref, 0.0, 0.0, 0.0]);
-        }
+        controller_outputs!(self, r, clock);
         Ok(())
     }
 

@@ -136,6 +136,41 @@ pub fn completed(warnings: impl IntoIterator<Item = Option<String>>) -> crate::f
     }
 }
 
+/// How a step of [`integrate_step`] ended: completed with the warnings `warnings` gives (asked
+/// only then), or diverged at the last finite time.
+pub fn step_outcome<W: IntoIterator<Item = Option<String>>>(
+    result: Result<(), f64>,
+    warnings: impl FnOnce() -> W,
+) -> crate::fmi2::StepOutcome {
+    match result {
+        Ok(()) => completed(warnings()),
+        Err(t) => crate::fmi2::StepOutcome::Diverged {
+            last_successful_time: t,
+            reason: divergence_reason(t),
+        },
+    }
+}
+
+/// The controller's outputs, `F` and the gains `K_*` at `$clock`, computed into the model's
+/// values when one of them (`$vr`) is read (a model with fields `values` and `gain`).
+macro_rules! controller_outputs {
+    ($model:expr, $vr:expr, $clock:expr) => {
+        if matches!(
+            $vr,
+            vr::F | vr::K_x | vr::K_x_dot | vr::K_theta | vr::K_theta_dot
+        ) {
+            let v = &mut $model.values;
+            let schedule =
+                $model
+                    .gain
+                    .schedule(&cart_pole_of!(v), &lqr_design_of!(v), $clock.start)?;
+            [v.K_x, v.K_x_dot, v.K_theta, v.K_theta_dot] = schedule.gain_at($clock.now);
+            v.F = schedule.control($clock.now, &state_of!(v), &[v.x_ref, 0.0, 0.0, 0.0]);
+        }
+    };
+}
+pub(crate) use controller_outputs;
+
 /// The hooks every model gets from its generated module: its `INFO`, and its generated values (a
 /// field `values`), from which FMU states are saved and restored by default.
 macro_rules! value_hooks {
