@@ -12,27 +12,35 @@ pub trait Stored {
     /// (an Integer not an integer in range, a Boolean not 0 or 1).
     fn set_number(&mut self, x: f64) -> bool;
     /// The value as a Real, `None` unless it is one.
+    #[inline]
     fn real(&self) -> Option<f64> {
         None
     }
+    #[inline]
     fn set_real(&mut self, _value: f64) -> bool {
         false
     }
+    #[inline]
     fn integer(&self) -> Option<i32> {
         None
     }
+    #[inline]
     fn set_integer(&mut self, _value: i32) -> bool {
         false
     }
+    #[inline]
     fn boolean(&self) -> Option<bool> {
         None
     }
+    #[inline]
     fn set_boolean(&mut self, _value: bool) -> bool {
         false
     }
+    #[inline]
     fn string(&self) -> Option<&str> {
         None
     }
+    #[inline]
     fn set_string(&mut self, _value: &str) -> bool {
         false
     }
@@ -44,60 +52,76 @@ fn store<T>(slot: &mut T, value: Option<T>) -> bool {
 }
 
 impl Stored for f64 {
+    #[inline]
     fn number(&self) -> Option<f64> {
         Some(*self)
     }
+    #[inline]
     fn set_number(&mut self, x: f64) -> bool {
         store(self, Some(x))
     }
+    #[inline]
     fn real(&self) -> Option<f64> {
         Some(*self)
     }
+    #[inline]
     fn set_real(&mut self, value: f64) -> bool {
         store(self, Some(value))
     }
 }
 
 impl Stored for i32 {
+    #[inline]
     fn number(&self) -> Option<f64> {
         Some(f64::from(*self))
     }
+    #[inline]
     fn set_number(&mut self, x: f64) -> bool {
         store(self, super::variables::integer_of(x))
     }
+    #[inline]
     fn integer(&self) -> Option<i32> {
         Some(*self)
     }
+    #[inline]
     fn set_integer(&mut self, value: i32) -> bool {
         store(self, Some(value))
     }
 }
 
 impl Stored for bool {
+    #[inline]
     fn number(&self) -> Option<f64> {
         Some(f64::from(u8::from(*self)))
     }
+    #[inline]
     fn set_number(&mut self, x: f64) -> bool {
         store(self, super::variables::boolean_of(x))
     }
+    #[inline]
     fn boolean(&self) -> Option<bool> {
         Some(*self)
     }
+    #[inline]
     fn set_boolean(&mut self, value: bool) -> bool {
         store(self, Some(value))
     }
 }
 
 impl Stored for String {
+    #[inline]
     fn number(&self) -> Option<f64> {
         None
     }
+    #[inline]
     fn set_number(&mut self, _x: f64) -> bool {
         false
     }
+    #[inline]
     fn string(&self) -> Option<&str> {
         Some(self)
     }
+    #[inline]
     fn set_string(&mut self, value: &str) -> bool {
         value.clone_into(self);
         true
@@ -158,6 +182,30 @@ macro_rules! initial {
     };
     ([$initial:ident]) => {
         Some($crate::fmi2::Initial::$initial)
+    };
+}
+
+/// `$body` on the stored value of `$vr` (`$s` bound to it, by `&` or `&mut`), or `$default` for
+/// a reference not among `$ident` (the independent variable's included): one `match`, each arm
+/// statically typed, so an accessor of one type costs a jump.
+macro_rules! on_stored {
+    ($values:expr, $vr:expr, [$($ident:ident),*], &mut $s:ident => $body:expr, $default:expr) => {
+        match $vr {
+            $(vr::$ident => {
+                let $s = &mut $values.$ident;
+                $body
+            })*
+            _ => $default,
+        }
+    };
+    ($values:expr, $vr:expr, [$($ident:ident),*], &$s:ident => $body:expr, $default:expr) => {
+        match $vr {
+            $(vr::$ident => {
+                let $s = &$values.$ident;
+                $body
+            })*
+            _ => $default,
+        }
     };
 }
 
@@ -301,33 +349,16 @@ macro_rules! model_module {
                     Self::START_PARAMETERS.iter().find(|(p, _)| *p == vr).map(|(_, v)| *v)
                 }
 
-                /// The stored value of `vr`, `None` for a reference the model does not store
-                /// (the independent variable's included).
-                fn stored(&self, vr: u32) -> Option<&dyn Stored> {
-                    match vr {
-                        $(vr::$ident => Some(&self.$ident),)*
-                        _ => None,
-                    }
-                }
-
-                /// As [`Values::stored`], to set it.
-                fn stored_mut(&mut self, vr: u32) -> Option<&mut dyn Stored> {
-                    match vr {
-                        $(vr::$ident => Some(&mut self.$ident),)*
-                        _ => None,
-                    }
-                }
-
                 /// The value of Real variable `vr`, or `None` for any other reference (and for the
                 /// independent variable, which is not stored here).
                 pub fn get(&self, vr: u32) -> Option<f64> {
-                    self.stored(vr)?.real()
+                    $crate::fmi2::generated::on_stored!(self, vr, [$($ident),*], &s => s.real(), None)
                 }
 
                 /// Sets Real variable `vr`; `false` for any other reference (and for the
                 /// independent variable).
                 pub fn set(&mut self, vr: u32, value: f64) -> bool {
-                    self.stored_mut(vr).is_some_and(|s| s.set_real(value))
+                    $crate::fmi2::generated::on_stored!(self, vr, [$($ident),*], &mut s => s.set_real(value), false)
                 }
 
                 /// The numbers of an FMU state, in value-reference order (an Integer as its exact
@@ -377,27 +408,27 @@ macro_rules! model_module {
                 }
 
                 fn get_integer(&self, vr: u32) -> Option<i32> {
-                    self.stored(vr)?.integer()
+                    $crate::fmi2::generated::on_stored!(self, vr, [$($ident),*], &s => s.integer(), None)
                 }
 
                 fn set_integer(&mut self, vr: u32, value: i32) -> bool {
-                    self.stored_mut(vr).is_some_and(|s| s.set_integer(value))
+                    $crate::fmi2::generated::on_stored!(self, vr, [$($ident),*], &mut s => s.set_integer(value), false)
                 }
 
                 fn get_boolean(&self, vr: u32) -> Option<bool> {
-                    self.stored(vr)?.boolean()
+                    $crate::fmi2::generated::on_stored!(self, vr, [$($ident),*], &s => s.boolean(), None)
                 }
 
                 fn set_boolean(&mut self, vr: u32, value: bool) -> bool {
-                    self.stored_mut(vr).is_some_and(|s| s.set_boolean(value))
+                    $crate::fmi2::generated::on_stored!(self, vr, [$($ident),*], &mut s => s.set_boolean(value), false)
                 }
 
                 fn get_string(&self, vr: u32) -> Option<&str> {
-                    self.stored(vr)?.string()
+                    $crate::fmi2::generated::on_stored!(self, vr, [$($ident),*], &s => s.string(), None)
                 }
 
                 fn set_string(&mut self, vr: u32, value: &str) -> bool {
-                    self.stored_mut(vr).is_some_and(|s| s.set_string(value))
+                    $crate::fmi2::generated::on_stored!(self, vr, [$($ident),*], &mut s => s.set_string(value), false)
                 }
 
                 fn strings(&self) -> Vec<String> {
@@ -459,4 +490,6 @@ macro_rules! registry {
     };
 }
 
-pub(crate) use {initial, model_module, registry, start_number, start_value, value_type};
+pub(crate) use {
+    initial, model_module, on_stored, registry, start_number, start_value, value_type,
+};

@@ -3,7 +3,7 @@
 use super::{vr, Values, INFO};
 use crate::fmi2::{Clock, Model, ModelError, StepOutcome};
 use crate::models::{
-    cart_pole_of, integrate_step, position, state_of, state_output_partial, step_outcome,
+    cart_pole_of, completed, diverged, integrate_step, position, state_of, state_output_partial,
     value_hooks, LargeSubstepWarning,
 };
 use crate::physics::cartpole::{check_parameter, DrivenCartPole, Rule};
@@ -61,7 +61,10 @@ impl Model for InvertedPendulum {
         )?;
         [v.x, v.x_dot, v.theta, v.theta_dot] = w;
         let h = v.h;
-        Ok(step_outcome(result, || [self.large_substep.check(step, h)]))
+        Ok(match result {
+            Ok(()) => completed([self.large_substep.check(step, h)]),
+            Err(t) => diverged(t),
+        })
     }
 
     fn partial_derivative(

@@ -4,8 +4,8 @@
 use super::{vr, Values, INFO};
 use crate::fmi2::{Clock, Model, ModelError, StepOutcome};
 use crate::models::{
-    cart_pole_of, controller_outputs, controller_state_hooks, integrate_step, lqr_design_of,
-    position, state_of, state_output_partial, step_outcome, value_hooks, GainCache,
+    cart_pole_of, completed, controller_outputs, controller_state_hooks, diverged, integrate_step,
+    lqr_design_of, position, state_of, state_output_partial, value_hooks, GainCache,
     LargeSubstepWarning,
 };
 use crate::physics::cartpole::{check_parameter, DrivenCartPole, Rule};
@@ -79,12 +79,13 @@ impl Model for InvertedPendulumLqr {
         )?;
         [v.x, v.x_dot, v.theta, v.theta_dot] = w;
         let h = v.h;
-        Ok(step_outcome(result, || {
-            [
+        Ok(match result {
+            Ok(()) => completed([
                 self.gain.beyond_horizon_warning(time + step),
                 self.large_substep.check(step, h),
-            ]
-        }))
+            ]),
+            Err(t) => diverged(t),
+        })
     }
 
     controller_state_hooks!();

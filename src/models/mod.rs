@@ -126,28 +126,21 @@ impl LargeSubstepWarning {
 }
 
 /// A completed step's outcome with the warnings it raised (joined), if any.
-pub fn completed(warnings: impl IntoIterator<Item = Option<String>>) -> crate::fmi2::StepOutcome {
+pub fn completed<const N: usize>(warnings: [Option<String>; N]) -> crate::fmi2::StepOutcome {
     use crate::fmi2::StepOutcome;
-    let warnings: Vec<String> = warnings.into_iter().flatten().collect();
-    if warnings.is_empty() {
-        StepOutcome::Completed
-    } else {
-        StepOutcome::CompletedWithWarning(warnings.join("; "))
+    // The step path: no warning, nothing to collect.
+    if warnings.iter().all(Option::is_none) {
+        return StepOutcome::Completed;
     }
+    let warnings: Vec<String> = warnings.into_iter().flatten().collect();
+    StepOutcome::CompletedWithWarning(warnings.join("; "))
 }
 
-/// How a step of [`integrate_step`] ended: completed with the warnings `warnings` gives (asked
-/// only then), or diverged at the last finite time.
-pub fn step_outcome<W: IntoIterator<Item = Option<String>>>(
-    result: Result<(), f64>,
-    warnings: impl FnOnce() -> W,
-) -> crate::fmi2::StepOutcome {
-    match result {
-        Ok(()) => completed(warnings()),
-        Err(t) => crate::fmi2::StepOutcome::Diverged {
-            last_successful_time: t,
-            reason: divergence_reason(t),
-        },
+/// The outcome of a step whose state stopped being finite after `t`, the last finite time.
+pub fn diverged(t: f64) -> crate::fmi2::StepOutcome {
+    crate::fmi2::StepOutcome::Diverged {
+        last_successful_time: t,
+        reason: divergence_reason(t),
     }
 }
 
