@@ -288,16 +288,35 @@ fn emit_module(
     xml_name: &str,
     files: &ModelFiles,
 ) {
+    let mut data = identity_data(d, guid, xml_name, files);
+    data.extend(state_data(d));
+    data.extend(variables_data(d));
+    let _ = writeln!(code, "crate::fmi2::generated::model_module! {{");
+    for line in data {
+        let _ = writeln!(code, "    {line}");
+    }
+    let _ = writeln!(code, "}}\n");
+}
+
+/// `a, b, c` of the items.
+fn list<T>(items: impl IntoIterator<Item = T>, item: impl Fn(T) -> String) -> String {
+    items.into_iter().map(item).collect::<Vec<_>>().join(", ")
+}
+
+/// What the model is: names, files, GUID, experiment, log categories, interfaces.
+fn identity_data(
+    d: &ModelDescription,
+    guid: &str,
+    xml_name: &str,
+    files: &ModelFiles,
+) -> Vec<String> {
     let model = d.model_identifier().unwrap_or_default();
-    let vr = |index: usize| d.variables[index].value_reference;
-    let states = d.states();
-    let list = |items: Vec<String>| items.join(", ");
     let experiment = &d.default_experiment;
     let number = |value: Option<f64>, what: &str| match value {
         Some(x) => format!("{x:?}"),
         None => panic!("{model}: the DefaultExperiment needs {what}"),
     };
-    let mut data = vec![
+    vec![
         format!("/// Generated from `{model}.xml`."),
         format!("module {};", snake_case(model)),
         format!("model {model};"),
@@ -314,54 +333,49 @@ fn emit_module(
         ),
         format!(
             "log_categories [{}];",
-            list(
-                d.log_categories
-                    .iter()
-                    .map(|c| format!("{:?}", c.name))
-                    .collect()
-            )
+            list(&d.log_categories, |c| format!("{:?}", c.name))
         ),
         format!("model_exchange {};", d.model_exchange.is_some()),
-        format!(
-            "states [{}];",
-            list(states.iter().map(|(s, _)| vr(*s).to_string()).collect())
-        ),
+    ]
+}
+
+/// The continuous states (value references, derivatives, nominals), the event indicators and
+/// the start parameters.
+fn state_data(d: &ModelDescription) -> Vec<String> {
+    let vr = |index: usize| d.variables[index].value_reference;
+    let states = d.states();
+    let nominal = |s: usize| d.variables[s].attributes.nominal.unwrap_or(1.0);
+    let start_parameters = check::start_parameters(d);
+    vec![
+        format!("states [{}];", list(&states, |(s, _)| vr(*s).to_string())),
         format!(
             "derivatives [{}];",
-            list(states.iter().map(|(_, der)| vr(*der).to_string()).collect())
+            list(&states, |(_, der)| vr(*der).to_string())
         ),
         format!(
             "nominals [{}];",
-            list(
-                states
-                    .iter()
-                    .map(|(s, _)| format!(
-                        "{:?}",
-                        d.variables[*s].attributes.nominal.unwrap_or(1.0)
-                    ))
-                    .collect()
-            )
+            list(&states, |(s, _)| format!("{:?}", nominal(*s)))
         ),
         format!("event_indicators {};", d.number_of_event_indicators),
         format!(
             "start_parameters [{}];",
-            list(
-                check::start_parameters(d)
-                    .into_iter()
-                    .map(|(p, v)| format!("({}, {})", vr(p), vr(v)))
-                    .collect()
-            )
+            list(start_parameters, |(p, v)| format!("({}, {})", vr(p), vr(v)))
         ),
-    ];
+    ]
+}
+
+/// The independent variable (the last, [`check_generated`] made sure), every other variable,
+/// and which of those are numbers and which Strings.
+fn variables_data(d: &ModelDescription) -> Vec<String> {
     let (time, stored) = d.variables.split_last().expect("a variable");
-    data.push(format!(
+    let mut data = vec![format!(
         "independent {} = {} ({:?}, {:?}, {:?});",
         rust_identifier(&time.name),
         time.value_reference,
         time.name,
         time.attributes.unit.as_deref().unwrap_or_default(),
         time.description.as_deref().unwrap_or_default()
-    ));
+    )];
     data.push("variables {".into());
     data.extend(stored.iter().map(|v| format!("    {},", variable_data(v))));
     data.push("}".into());
@@ -369,15 +383,11 @@ fn emit_module(
         let chosen = stored
             .iter()
             .filter(|v| (v.var_type == VarType::String) == strings);
-        list(chosen.map(|v| rust_identifier(&v.name)).collect())
+        list(chosen, |v| rust_identifier(&v.name))
     };
     data.push(format!("numbers [{}];", idents(false)));
     data.push(format!("strings [{}];", idents(true)));
-    let _ = writeln!(code, "crate::fmi2::generated::model_module! {{");
-    for line in data {
-        let _ = writeln!(code, "    {line}");
-    }
-    let _ = writeln!(code, "}}\n");
+    data
 }
 
 /// A stored variable as `model_module!` takes it:
