@@ -61,6 +61,7 @@ struct ModelSet {
 
 /// One generated module per model of `set`.
 fn emit_models(code: &mut String, out_dir: &Path, set: &ModelSet, models: &[String]) {
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut modules = std::collections::HashSet::new();
     for model in models {
         let source_path = set.descriptions.join(format!("{model}.xml"));
@@ -78,8 +79,12 @@ fn emit_models(code: &mut String, out_dir: &Path, set: &ModelSet, models: &[Stri
             "{}: the guid attribute must be the placeholder \"@GUID@\" (build.rs derives it)",
             source_path.display()
         );
-        let guid = guid_of(&source);
-        let packaged = source.replace("@GUID@", &guid);
+        // The shipped XML has no comments (they are notes for this repository's readers); the
+        // GUID hashes it before the placeholders are filled, so neither a comment nor the
+        // generation date changes it.
+        let template = strip_comments(&source);
+        let guid = guid_of(&template);
+        let packaged = fill_placeholders(&template, &guid, &generation_date_and_time(manifest));
         let description = ModelDescription::parse(&packaged)
             .unwrap_or_else(|e| panic!("{}: {e}", source_path.display()));
         check_generated(&source_path, model, &description);
@@ -201,6 +206,100 @@ fn emit_registry(code: &mut String, name: &str, identifiers: Option<&str>, modul
     let _ = writeln!(code, "    modules [{}];\n}}", modules.join(", "));
 }
 
+/// The XML without its comments (`<!-- ... -->`); a line that held only a comment goes too.
+fn strip_comments(xml: &str) -> String {
+    let mut out = String::with_capacity(xml.len());
+    let mut rest = xml;
+    while let Some(start) = rest.find("<!--") {
+        let end = rest[start..]
+            .find("-->")
+            .map(|e| start + e + 3)
+            .expect("an XML comment without its end");
+        let (before, after) = (&rest[..start], &rest[end..]);
+        let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+        let alone = before[line_start..].trim().is_empty()
+            && after
+                .split('\n')
+                .next()
+                .is_some_and(|tail| tail.trim().is_empty());
+        if alone {
+            out.push_str(&before[..line_start]);
+            rest = after.split_once('\n').map_or("", |(_, next)| next);
+        } else {
+            out.push_str(before);
+            rest = after;
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
+/// The packaged XML: the GUID and the generation date filled into their placeholders.
+fn fill_placeholders(template: &str, guid: &str, date: &str) -> String {
+    template
+        .replace("@GUID@", guid)
+        .replace("@GENERATION_DATE_AND_TIME@", date)
+}
+
+/// `generationDateAndTime`, reproducible: the same sources give the same bytes. The time is
+/// `SOURCE_DATE_EPOCH` if set (the reproducible-builds convention), else the time of the commit
+/// checked out (`git log -1`), else, outside a git checkout (a source archive), 2000-01-01T00:00:00Z.
+fn generation_date_and_time(manifest: &Path) -> String {
+    println!("cargo:rerun-if-env-changed=SOURCE_DATE_EPOCH");
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .arg("-C")
+            .arg(manifest)
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    // A new commit changes the reflog of HEAD: the date is taken again.
+    if let Some(reflog) = git(&[
+        "rev-parse",
+        "--path-format=absolute",
+        "--git-path",
+        "logs/HEAD",
+    ]) {
+        if Path::new(&reflog).is_file() {
+            println!("cargo:rerun-if-changed={reflog}");
+        }
+    }
+    let epoch = std::env::var("SOURCE_DATE_EPOCH")
+        .ok()
+        .map(|s| {
+            s.trim()
+                .parse::<i64>()
+                .unwrap_or_else(|_| panic!("SOURCE_DATE_EPOCH = {s:?} is not a number of seconds"))
+        })
+        .or_else(|| git(&["log", "-1", "--format=%ct"]).and_then(|s| s.parse().ok()))
+        .unwrap_or(946_684_800);
+    utc_timestamp(epoch)
+}
+
+/// `YYYY-MM-DDThh:mm:ssZ` of seconds since 1970-01-01T00:00:00Z (the proleptic Gregorian
+/// calendar, by days since the epoch: H. Hinnant's `civil_from_days`).
+fn utc_timestamp(epoch: i64) -> String {
+    let (days, seconds) = (epoch.div_euclid(86_400), epoch.rem_euclid(86_400));
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        seconds / 3600,
+        seconds / 60 % 60,
+        seconds % 60
+    )
+}
+
 /// A GUID in the usual 8-4-4-4-12 form, from the SHA-256 of the description's source text.
 fn guid_of(source: &str) -> String {
     let digest = Sha256::digest(source.as_bytes());
@@ -262,6 +361,7 @@ fn check_generated(path: &Path, model: &str, d: &ModelDescription) {
             ));
         }
     }
+    broken.extend(exclusive_minimum_errors(d));
     let independent = d.variables.iter().position(is_independent);
     if independent.is_none() || independent != d.variables.len().checked_sub(1) {
         broken.push("the independent variable (time) must be the last variable".into());
@@ -272,6 +372,16 @@ fn check_generated(path: &Path, model: &str, d: &ModelDescription) {
         path.display(),
         broken.join("\n  ")
     );
+}
+
+/// What is wrong with the variables `ExclusiveMin` names: each must exist and declare a `min`.
+fn exclusive_minimum_errors(d: &ModelDescription) -> Vec<String> {
+    let declares_min = |name: &str| d.variable(name).is_some_and(|v| v.attributes.min.is_some());
+    d.exclusive_min
+        .iter()
+        .filter(|name| !declares_min(name))
+        .map(|name| format!("ExclusiveMin names {name}, which is not a variable with a min"))
+        .collect()
 }
 
 /// The independent variable (time): its value is the instance's time, kept by the FMI layer, so
@@ -326,10 +436,11 @@ fn identity_data(
         format!("xml {xml_name:?};"),
         format!("documentation {:?};", page_html(&files.documentation)),
         format!(
-            "experiment ({}, {}, {});",
+            "experiment ({}, {}, {}, [{}]);",
             number(experiment.start_time, "startTime"),
             number(experiment.stop_time, "stopTime"),
-            number(experiment.step_size, "stepSize")
+            number(experiment.step_size, "stepSize"),
+            optional(experiment.tolerance)
         ),
         format!(
             "log_categories [{}];",
@@ -377,7 +488,11 @@ fn variables_data(d: &ModelDescription) -> Vec<String> {
         time.description.as_deref().unwrap_or_default()
     )];
     data.push("variables {".into());
-    data.extend(stored.iter().map(|v| format!("    {},", variable_data(v))));
+    data.extend(
+        stored
+            .iter()
+            .map(|v| format!("    {},", variable_data(d, v))),
+    );
     data.push("}".into());
     let idents = |strings: bool| {
         let chosen = stored
@@ -390,12 +505,12 @@ fn variables_data(d: &ModelDescription) -> Vec<String> {
     data
 }
 
-/// A stored variable as `model_module!` takes it:
-/// `ident = vr: Kind (name, Causality, Variability, [Initial], [start], unit, description)`.
-fn variable_data(v: &ScalarVariable) -> String {
+/// A stored variable as `model_module!` takes it: `ident = vr: Kind (name, Causality,
+/// Variability, [Initial], [start], unit, description, [min], [max], exclusive_min)`.
+fn variable_data(d: &ModelDescription, v: &ScalarVariable) -> String {
     let initial = v.initial.map(|i| format!("{i:?}")).unwrap_or_default();
     format!(
-        "{} = {}: {:?} ({:?}, {:?}, {:?}, [{initial}], [{}], {:?}, {:?})",
+        "{} = {}: {:?} ({:?}, {:?}, {:?}, [{initial}], [{}], {:?}, {:?}, [{}], [{}], {})",
         rust_identifier(&v.name),
         v.value_reference,
         v.var_type,
@@ -404,8 +519,16 @@ fn variable_data(v: &ScalarVariable) -> String {
         v.variability,
         start_literal(v),
         v.attributes.unit.as_deref().unwrap_or_default(),
-        v.description.as_deref().unwrap_or_default()
+        v.description.as_deref().unwrap_or_default(),
+        optional(v.attributes.min),
+        optional(v.attributes.max),
+        d.is_exclusive_min(&v.name)
     )
+}
+
+/// The literal of a number, empty without one (the `[$(x)?]` of `model_module!`).
+fn optional(x: Option<f64>) -> String {
+    x.map(|x| format!("{x:?}")).unwrap_or_default()
 }
 
 /// The start value as a literal of the variable's Rust type (empty without one).

@@ -333,6 +333,10 @@ pub struct ModelDescription {
     /// `ModelVariables`, in the order of the description (index `i` is variable `i + 1`).
     pub variables: Vec<ScalarVariable>,
     pub model_structure: ModelStructure,
+    /// The variables whose `min` is exclusive (a strict bound such as `M > 0`: FMI's `min` is
+    /// inclusive), as this project's vendor annotation names them:
+    /// `<VendorAnnotations><Tool name="pendulum-fmu"><ExclusiveMin variables="M m"/>`.
+    pub exclusive_min: Vec<String>,
 }
 
 impl ModelDescription {
@@ -345,6 +349,11 @@ impl ModelDescription {
     /// The variable called `name`.
     pub fn variable(&self, name: &str) -> Option<&ScalarVariable> {
         self.variables.iter().find(|v| v.name == name)
+    }
+
+    /// Whether the FMU refuses variable `name`'s `min` itself too ([`ModelDescription::exclusive_min`]).
+    pub fn is_exclusive_min(&self, name: &str) -> bool {
+        self.exclusive_min.iter().any(|n| n == name)
     }
 
     /// The variable of a `ModelStructure` index (1-based), if in range.

@@ -138,7 +138,12 @@ struct Reading {
     open: Vec<Vec<u8>>,
     /// The variable being read and whether its type element came.
     variable: Option<(ScalarVariable, bool)>,
+    /// The `name` of the vendor annotation's `Tool` being read.
+    tool: Option<String>,
 }
+
+/// The tool name of this project's vendor annotations.
+const TOOL: &str = "pendulum-fmu";
 
 pub(crate) fn model_description(xml: &str) -> Result<ModelDescription> {
     let mut reader = Reader::from_str(xml);
@@ -240,6 +245,12 @@ impl Reading {
             }),
             (b"fmiModelDescription", b"DefaultExperiment") => {
                 d.default_experiment = default_experiment(&a)?
+            }
+            (b"VendorAnnotations", b"Tool") => self.tool = a.text("name"),
+            (b"Tool", b"ExclusiveMin") if self.tool.as_deref() == Some(TOOL) => {
+                let names = a.list("variables", |name| Some(name.to_string()))?;
+                d.exclusive_min
+                    .extend(names.ok_or("ExclusiveMin has no variables")?);
             }
             (b"ModelVariables", b"ScalarVariable") => {
                 self.variable = Some((scalar_variable(&a)?, false));
@@ -454,7 +465,7 @@ mod tests {
   </TypeDefinitions>
   <LogCategories><Category name="logAll" description="everything"/></LogCategories>
   <DefaultExperiment stopTime="3" stepSize="0.5" tolerance="1e-6"/>
-  <VendorAnnotations><Tool name="t"><Real start="99"/></Tool></VendorAnnotations>
+  <VendorAnnotations><Tool name="t"><Real start="99"/><ExclusiveMin variables="n"/></Tool><Tool name="pendulum-fmu"><ExclusiveMin variables="a&amp;b n"/></Tool></VendorAnnotations>
   <ModelVariables>
     <ScalarVariable name="a&amp;b" valueReference="4" causality="output"><Real start="1.5" nominal="2" declaredType="Angle"/></ScalarVariable>
     <ScalarVariable name="der(a)" valueReference="5"><Real derivative="1"/></ScalarVariable>
@@ -487,6 +498,8 @@ mod tests {
         assert_eq!(md.type_definitions[1].items.len(), 2);
         assert_eq!(md.log_categories[0].name, "logAll");
         assert_eq!(md.default_experiment.tolerance, Some(1e-6));
+        assert_eq!(md.exclusive_min, ["a&b", "n"]);
+        assert!(md.is_exclusive_min("n") && !md.is_exclusive_min("flag"));
         assert_eq!(md.default_experiment.start_time, None);
         let names: Vec<&str> = md.variables.iter().map(|v| v.name.as_str()).collect();
         assert_eq!(names, ["a&b", "der(a)", "n", "flag", "mode"]);
@@ -534,6 +547,11 @@ mod tests {
             error(&step),
             "DefaultExperiment stepSize=\"half\" is not a number"
         );
+        let exclusive = XML.replace(
+            r#"<ExclusiveMin variables="a&amp;b n"/>"#,
+            "<ExclusiveMin/>",
+        );
+        assert_eq!(error(&exclusive), "ExclusiveMin has no variables");
         let deps = XML.replace(r#"dependencies="1 3""#, r#"dependencies="1 x""#);
         assert!(error(&deps).contains("\"x\" is not a valid entry"));
     }

@@ -175,6 +175,16 @@ macro_rules! start_value {
     };
 }
 
+/// `Some(x)` of `[x]`, `None` of `[]`.
+macro_rules! optional {
+    ([]) => {
+        None
+    };
+    ([$x:literal]) => {
+        Some($x)
+    };
+}
+
 /// `Some(Initial::X)` of `[X]`, `None` of `[]`.
 macro_rules! initial {
     ([]) => {
@@ -214,7 +224,8 @@ macro_rules! on_stored {
 /// items it re-exports. `build.rs` writes the invocations (`model_descriptions.rs` in `OUT_DIR`).
 ///
 /// `variables` are every variable but the independent one, in value-reference order, as
-/// `ident = vr: Kind (name, Causality, Variability, [Initial], [start], unit, description)`;
+/// `ident = vr: Kind (name, Causality, Variability, [Initial], [start], unit, description, [min],
+/// [max], exclusive_min)`;
 /// `numbers` the non-String ones and `strings` the String ones among them, each in that order.
 macro_rules! model_module {
     (
@@ -226,7 +237,7 @@ macro_rules! model_module {
         guid $guid:literal;
         xml $xml:literal;
         documentation $documentation:literal;
-        experiment ($start_time:literal, $stop_time:literal, $step_size:literal);
+        experiment ($start_time:literal, $stop_time:literal, $step_size:literal, [$($tolerance:literal)?]);
         log_categories [$($category:literal),*];
         model_exchange $model_exchange:literal;
         states [$($state:literal),*];
@@ -238,7 +249,8 @@ macro_rules! model_module {
         variables {
             $($ident:ident = $vr:literal : $kind:ident (
                 $name:literal, $causality:ident, $variability:ident, [$($initial:ident)?],
-                [$($start:literal)?], $unit:literal, $description:literal
+                [$($start:literal)?], $unit:literal, $description:literal,
+                [$($min:literal)?], [$($max:literal)?], $exclusive_min:literal
             )),* $(,)?
         }
         numbers [$($number:ident),*];
@@ -259,6 +271,8 @@ macro_rules! model_module {
             pub const DEFAULT_START_TIME: f64 = $start_time;
             pub const DEFAULT_STOP_TIME: f64 = $stop_time;
             pub const DEFAULT_STEP_SIZE: f64 = $step_size;
+            /// `DefaultExperiment`'s `tolerance` (for a variable-step importer, Model Exchange).
+            pub const DEFAULT_TOLERANCE: Option<f64> = $crate::fmi2::generated::optional!([$($tolerance)?]);
             pub const LOG_CATEGORIES: &[&str] = &[$($category),*];
             pub const MODEL_EXCHANGE: bool = $model_exchange;
             /// Value references of the continuous states, in the order of their derivatives.
@@ -288,6 +302,9 @@ macro_rules! model_module {
                     start: $crate::fmi2::generated::start_number!($kind [$($start)?]),
                     unit: $unit,
                     description: $description,
+                    min: $crate::fmi2::generated::optional!([$($min)?]),
+                    max: $crate::fmi2::generated::optional!([$($max)?]),
+                    exclusive_min: $exclusive_min,
                 },)*
                 VariableInfo {
                     name: $time_name,
@@ -299,6 +316,9 @@ macro_rules! model_module {
                     start: None,
                     unit: $time_unit,
                     description: $time_description,
+                    min: None,
+                    max: None,
+                    exclusive_min: false,
                 },
             ];
 
@@ -311,6 +331,7 @@ macro_rules! model_module {
                 default_start_time: DEFAULT_START_TIME,
                 default_stop_time: DEFAULT_STOP_TIME,
                 default_step_size: DEFAULT_STEP_SIZE,
+                default_tolerance: DEFAULT_TOLERANCE,
                 documentation_html: DOCUMENTATION_HTML,
                 model_exchange: MODEL_EXCHANGE,
                 continuous_states: CONTINUOUS_STATES,
@@ -491,5 +512,5 @@ macro_rules! registry {
 }
 
 pub(crate) use {
-    initial, model_module, on_stored, registry, start_number, start_value, value_type,
+    initial, model_module, on_stored, optional, registry, start_number, start_value, value_type,
 };

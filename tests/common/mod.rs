@@ -615,6 +615,11 @@ impl Model {
         self.variable(name).value_reference
     }
 
+    /// The variables whose `min` the FMU refuses too (the vendor annotation `ExclusiveMin`).
+    pub fn exclusive_min(self) -> Vec<String> {
+        self.description().exclusive_min
+    }
+
     /// The category names of the XML's LogCategories.
     pub fn log_categories(self) -> Vec<String> {
         let categories = self.description().log_categories;

@@ -9,7 +9,7 @@ import xml.etree.ElementTree as ET
 from fmu_helpers import MODELS, REPO_ROOT
 from published import published
 
-HEADER = ["| variable | causality | default | meaning |", "|---|---|---|---|"]
+HEADER = ["| variable | causality | default | allowed | meaning |", "|---|---|---|---|---|"]
 
 
 def cell(text):
@@ -17,9 +17,36 @@ def cell(text):
     return text.replace("|", "\\|").replace("\n", " ")
 
 
-def row(variable):
+def number(text):
+    """A bound as a person writes it: `0`, not `0.0`."""
+    value = float(text)
+    return str(int(value)) if value.is_integer() else text
+
+
+def allowed(name, typed, exclusive_min):
+    """The rule the declared `min`/`max` make (FMI's bounds are inclusive; a name in the vendor
+    annotation `ExclusiveMin` refuses its `min` too): `> 0`, `>= 0`, `0 <= . <= 1`, or empty."""
+    low, high = typed.get("min"), typed.get("max")
+    if low is not None and high is not None:
+        op = "<" if name in exclusive_min else "<="
+        return f"{number(low)} {op} `{name}` <= {number(high)}"
+    if low is not None:
+        return (">" if name in exclusive_min else ">=") + f" {number(low)}"
+    if high is not None:
+        return f"<= {number(high)}"
+    return ""
+
+
+def exclusive_minimums(root):
+    """The variables the vendor annotation `<Tool name="pendulum-fmu"><ExclusiveMin>` names."""
+    tools = root.iterfind("VendorAnnotations/Tool[@name='pendulum-fmu']/ExclusiveMin")
+    return {name for e in tools for name in e.get("variables", "").split()}
+
+
+def row(variable, exclusive_min=frozenset()):
     """One variable's row: its name, causality (an output whose start value may be set says so),
-    default (the start value as written, else what gives it) and meaning (description and unit)."""
+    default (the start value as written, else what gives it), the values its bounds allow and
+    meaning (description and unit)."""
     typed = next(iter(variable))  # the type element: Real, Integer, Boolean, String
     causality = variable.get("causality", "local")
     start = typed.get("start")
@@ -34,13 +61,16 @@ def row(variable):
     meaning = variable.get("description", "")
     if typed.get("unit"):
         meaning += f" ({typed.get('unit')})"
-    return f"| `{variable.get('name')}` | {causality} | {cell(default)} | {cell(meaning)} |"
+    name = variable.get("name")
+    rule = allowed(name, typed, exclusive_min)
+    return f"| `{name}` | {causality} | {cell(default)} | {cell(rule)} | {cell(meaning)} |"
 
 
 def table(model):
     root = ET.parse(REPO_ROOT / "modelDescription" / f"{model}.xml").getroot()
     heading = f"**`{model}`** — {cell(root.get('description', ''))}"
-    rows = [row(v) for v in root.find("ModelVariables").iter("ScalarVariable")]
+    exclusive_min = exclusive_minimums(root)
+    rows = [row(v, exclusive_min) for v in root.find("ModelVariables").iter("ScalarVariable")]
     return "\n".join([heading, "", *HEADER, *rows])
 
 
@@ -56,6 +86,20 @@ def test_a_row_says_what_the_description_says():
     variable = ET.fromstring(
         '<ScalarVariable name="x" causality="output" initial="exact" description="a | b">'
         '<Real unit="m" start="-2"/></ScalarVariable>')
-    assert row(variable) == "| `x` | output (start value settable) | -2 | a \\| b (m) |"
+    assert row(variable) == "| `x` | output (start value settable) | -2 |  | a \\| b (m) |"
     calculated = ET.fromstring('<ScalarVariable name="E" causality="output"><Real/></ScalarVariable>')
-    assert row(calculated) == "| `E` | output | calculated |  |"
+    assert row(calculated) == "| `E` | output | calculated |  |  |"
+    bounded = ET.fromstring(
+        '<ScalarVariable name="s" causality="parameter"><Real min="0" max="1.5" start="1"/>'
+        '</ScalarVariable>')
+    assert row(bounded, {"s"}) == "| `s` | parameter | 1 | 0 < `s` <= 1.5 |  |"
+    assert row(bounded) == "| `s` | parameter | 1 | 0 <= `s` <= 1.5 |  |"
+    positive = ET.fromstring(
+        '<ScalarVariable name="M" causality="parameter"><Real min="0.0" start="1"/></ScalarVariable>')
+    assert row(positive, {"M"}) == "| `M` | parameter | 1 | > 0 |  |"
+    assert row(positive) == "| `M` | parameter | 1 | >= 0 |  |"
+    root = ET.fromstring(
+        '<fmiModelDescription><VendorAnnotations><Tool name="other"><ExclusiveMin variables="a"/>'
+        '</Tool><Tool name="pendulum-fmu"><ExclusiveMin variables="M m"/></Tool>'
+        '</VendorAnnotations></fmiModelDescription>')
+    assert exclusive_minimums(root) == {"M", "m"}

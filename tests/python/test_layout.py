@@ -1,0 +1,115 @@
+"""The layout shows the architecture (README, "Architecture"): the FMU runtime (the root package)
+depends on its maths and nothing else, the tools (tools/) depend on it and never the other way
+round, the model-description schema (schema/) is a tool of the build and the tests, never linked
+into the FMU binary, and the co-simulation master (tools/src/master/) runs any FMU: it names none of ours."""
+
+import json
+import re
+import subprocess
+import xml.etree.ElementTree as ET
+
+from fmu_helpers import REPO_ROOT
+
+
+def workspace_packages():
+    """{package name: package} of `cargo metadata` for the workspace (read from the manifests)."""
+    run = subprocess.run(["cargo", "metadata", "--format-version", "1", "--no-deps", "--offline"],
+                         cwd=REPO_ROOT, capture_output=True, text=True, check=True)
+    return {p["name"]: p for p in json.loads(run.stdout)["packages"]}
+
+
+def dependencies(package, kind=None):
+    """The names of `package`'s dependencies of this kind (None: the normal ones)."""
+    return {d["name"] for d in package["dependencies"] if d["kind"] == kind}
+
+
+def test_the_workspace_is_the_fmu_runtime_the_schema_and_the_tools():
+    packages = workspace_packages()
+    assert sorted(packages) == ["pendulum-fmu", "pendulum-fmu-schema", "pendulum-fmu-tools"]
+    assert packages["pendulum-fmu"]["manifest_path"] == str(REPO_ROOT / "Cargo.toml")
+    assert packages["pendulum-fmu-schema"]["manifest_path"] == str(REPO_ROOT / "schema" / "Cargo.toml")
+    assert packages["pendulum-fmu-tools"]["manifest_path"] == str(REPO_ROOT / "tools" / "Cargo.toml")
+
+
+def test_the_fmu_runtime_depends_on_its_maths_only():
+    runtime = workspace_packages()["pendulum-fmu"]
+    assert dependencies(runtime) == {"nalgebra"}
+    kinds = {target["name"]: target["crate_types"] for target in runtime["targets"]
+             if "lib" in target["kind"] or "cdylib" in target["kind"]}
+    assert kinds == {"pendulum_fmu": ["cdylib", "rlib"]}
+    # No binary in the runtime: the CLI is a tool.
+    assert not [t for t in runtime["targets"] if "bin" in t["kind"]]
+
+
+def test_the_schema_serves_the_build_the_tests_and_the_tools_only():
+    packages = workspace_packages()
+    runtime = packages["pendulum-fmu"]
+    assert "pendulum-fmu-schema" in dependencies(runtime, "build")
+    assert "pendulum-fmu-schema" in dependencies(runtime, "dev")
+    assert "pendulum-fmu-schema" not in dependencies(runtime)
+    assert "pendulum-fmu-schema" in dependencies(packages["pendulum-fmu-tools"])
+    # The schema stands alone: it knows neither the runtime nor the tools.
+    assert not {"pendulum-fmu", "pendulum-fmu-tools"} & dependencies(packages["pendulum-fmu-schema"])
+
+
+def test_the_tools_depend_on_the_runtime_and_build_the_cli():
+    tools = workspace_packages()["pendulum-fmu-tools"]
+    assert "pendulum-fmu" in dependencies(tools)
+    bins = {t["name"]: t["src_path"] for t in tools["targets"] if "bin" in t["kind"]}
+    assert bins == {"pendulum-fmu": str(REPO_ROOT / "tools" / "src" / "main.rs")}
+
+
+def pendulum_words():
+    """What only our models are called: their identifiers and their variables' names, except
+    one-letter and generic ones (x, F, time, ...), and the words pendulum, LQR and Riccati."""
+    words = {"lqr", "riccati"}
+    for description in (REPO_ROOT / "modelDescription").glob("*.xml"):
+        words.add(description.stem.lower())
+        for variable in ET.parse(description).iter("ScalarVariable"):
+            name = variable.get("name")  # der(x) is its state's derivative: x is listed
+            if "(" not in name and ("_" in name or len(name) >= 4 and name != "time"):
+                words.add(name.lower())
+    return words
+
+
+def test_the_word_list_knows_our_models():
+    words = pendulum_words()
+    assert {"invertedpendulum", "lqrcontroller", "theta", "x_ref", "theta_dot"} <= words
+
+
+def test_the_master_names_no_model_of_ours():
+    """Word by word, comments included; `pendulum-fmu` (the tool's name) is no model."""
+    words = pendulum_words()
+    found = []
+    sources = sorted((REPO_ROOT / "tools" / "src" / "master").glob("*.rs"))
+    assert len(sources) >= 5, "tools/src/master/ moved?"
+    for source in sources:
+        for number, line in enumerate(source.read_text().splitlines(), 1):
+            line = re.sub(r"pendulum[-_]fmu", "", line, flags=re.I)
+            for word in re.findall(r"[A-Za-z_][A-Za-z0-9_]*", line):
+                word = word.lower()
+                if word in words or "pendulum" in word or "lqr" in word:
+                    found.append(f"{source.relative_to(REPO_ROOT)}:{number}: {word}")
+    assert not found, "the master names our models:\n" + "\n".join(found)
+
+
+def linked_crates():
+    """The crates.io crates linked into the FMU binary on any platform (proc-macros run at
+    compile time and are not linked)."""
+    run = subprocess.run(["cargo", "tree", "--offline", "-p", "pendulum-fmu", "-e", "normal",
+                          "--target", "all", "--prefix", "none"],
+                         cwd=REPO_ROOT, capture_output=True, text=True, check=True)
+    return {line.split()[0] for line in run.stdout.splitlines()
+            if line.strip() and "(proc-macro)" not in line and "(/" not in line}
+
+
+def test_the_fmus_licence_list_names_exactly_the_linked_crates():
+    """documentation/licenses/README.txt of every FMU lists what its binary links; the tools'
+    crates (zip, quick-xml, libloading, ...) are not in it."""
+    readme = (REPO_ROOT / "licenses" / "README.txt").read_text()
+    section = readme[readme.index("Crates from crates.io"):].split("\n\n")[0]
+    listed = set(re.findall(r"\b([a-z][a-z0-9_-]*[a-z0-9])(?: \d+\.\d+)?(?=[,\s])",
+                            "\n".join(line for line in section.splitlines()[2:])))
+    crates = linked_crates()
+    assert "nalgebra" in crates and "zip" not in crates
+    assert listed == crates
