@@ -141,7 +141,7 @@ fn the_model_exchange_call_sequence_gives_the_model_md_derivatives() {
                 .variables()
                 .into_iter()
                 .find(|v| v.name == *name);
-            v.and_then(|v| v.nominal).unwrap_or(1.0)
+            v.and_then(|v| v.attributes.nominal).unwrap_or(1.0)
         })
         .collect();
     assert_eq!(nominals.to_vec(), declared);

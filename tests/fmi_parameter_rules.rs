@@ -27,23 +27,23 @@ fn exit_with(model: Model, fmu_type: fmi2Type, name: &str, value: f64) -> (fmi2S
     (status, log.join("\n"))
 }
 
-fn parameters(model: Model) -> Vec<XmlVariable> {
+fn parameters(model: Model) -> Vec<ScalarVariable> {
     model
         .variables()
         .into_iter()
-        .filter(|v| v.causality == "parameter")
+        .filter(|v| v.causality == Causality::Parameter)
         .collect()
 }
 
 #[test]
 fn the_generated_tables_carry_the_declared_bounds() {
     for model in MODELS {
-        let exclusive = xml_exclusive_min(model.xml());
+        let exclusive = model.exclusive_min();
         for (v, info) in model.variables().iter().zip(model.info().variables) {
             assert_eq!(info.name, v.name);
             assert_eq!(
                 (info.min, info.max),
-                (v.min, v.max),
+                (v.attributes.min, v.attributes.max),
                 "{model:?}: {}",
                 v.name
             );
@@ -57,7 +57,7 @@ fn the_generated_tables_carry_the_declared_bounds() {
         for name in &exclusive {
             let v = model.variables().into_iter().find(|v| &v.name == name);
             assert!(
-                v.and_then(|v| v.min).is_some(),
+                v.and_then(|v| v.attributes.min).is_some(),
                 "{model:?}: {name} has no min"
             );
         }
@@ -68,11 +68,11 @@ fn the_generated_tables_carry_the_declared_bounds() {
 fn every_declared_bound_is_enforced_and_every_enforced_rule_declared() {
     let mut probed = 0;
     for model in MODELS {
-        let exclusive = xml_exclusive_min(model.xml());
+        let exclusive = model.exclusive_min();
         for v in parameters(model) {
             for fmu_type in [fmi2CoSimulation, fmi2ModelExchange] {
                 let what = format!("{model:?} (type {fmu_type}): {}", v.name);
-                match v.min {
+                match v.attributes.min {
                     Some(min) => {
                         let (status, log) =
                             exit_with(model, fmu_type, &v.name, min - min.abs().max(1.0));
@@ -99,7 +99,7 @@ fn every_declared_bound_is_enforced_and_every_enforced_rule_declared() {
                         assert_eq!(status, fmi2OK, "{what} = -1 with no min declared: {log}");
                     }
                 }
-                if let Some(max) = v.max {
+                if let Some(max) = v.attributes.max {
                     let (status, log) =
                         exit_with(model, fmu_type, &v.name, max + max.abs().max(1.0));
                     assert_eq!(status, fmi2Error, "{what} above its max: {log}");

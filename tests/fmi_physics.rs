@@ -828,8 +828,8 @@ fn configure(fmu: &Fmu, variant: usize) {
             let moved: Vec<(u32, f64)> = m
                 .variables()
                 .iter()
-                .filter(|x| x.initial.as_deref() == Some("exact"))
-                .filter_map(|x| Some((x.value_reference, x.start? * (1.0 + 0.05 * v))))
+                .filter(|x| x.initial == Some(Initial::Exact))
+                .filter_map(|x| Some((x.value_reference, x.start_number()? * (1.0 + 0.05 * v))))
                 .collect();
             fmu.set_reals(&moved)
         }
@@ -842,7 +842,7 @@ fn outputs(fmu: &Fmu) -> Vec<u64> {
         .model
         .variables()
         .iter()
-        .filter(|v| v.causality == "output" && v.is_real())
+        .filter(|v| v.causality == Causality::Output && v.var_type == VarType::Real)
         .map(|v| v.value_reference)
         .collect();
     let (status, values) = fmu.get_reals(&vrs);

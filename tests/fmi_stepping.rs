@@ -347,6 +347,7 @@ fn has(model: Model, name: &str) -> bool {
 #[test]
 fn invalid_parameters_are_refused_naming_the_parameter() {
     let mut checked = 0;
+    // The cart-pole's and the swing-up's parameter rules, on the FMUs that have the parameter.
     for model in MODELS {
         for &(name, value) in INVALID {
             if !has(model, name) {
@@ -383,7 +384,7 @@ fn invalid_parameters_are_refused_naming_the_parameter() {
             let calculated: Vec<_> = model
                 .variables()
                 .into_iter()
-                .filter(|v| v.start.is_none() && v.is_real())
+                .filter(|v| v.start.is_none() && v.var_type == VarType::Real)
                 .collect();
             let mut refused_early = false;
             for v in &calculated {

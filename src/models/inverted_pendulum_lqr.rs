@@ -4,7 +4,7 @@
 use super::{vr, Values, INFO};
 use crate::fmi2::{Clock, Model, ModelError, StepOutcome};
 use crate::models::{
-    cart_pole_of, completed, controller_state_hooks, divergence_reason, integrate_step,
+    cart_pole_of, completed, controller_outputs, controller_state_hooks, diverged, integrate_step,
     lqr_design_of, position, state_of, state_output_partial, value_hooks, GainCache,
     LargeSubstepWarning,
 };
@@ -21,7 +21,7 @@ pub struct InvertedPendulumLqr {
 impl Model for InvertedPendulumLqr {
     value_hooks!();
 
-    fn get_real(&mut self, r: u32, clock: &Clock) -> Result<f64, ModelError> {
+    fn calculate(&mut self, r: u32, clock: &Clock) -> Result<(), ModelError> {
         let v = &mut self.values;
         if r == vr::E {
             let plant = cart_pole_of!(v);
@@ -40,27 +40,8 @@ impl Model for InvertedPendulumLqr {
             plant.derivatives(&w, force, &mut dw);
             [v.der_x, v.der_x_dot, v.der_theta, v.der_theta_dot] = dw;
         }
-        if matches!(
-            r,
-            vr::F | vr::K_x | vr::K_x_dot | vr::K_theta | vr::K_theta_dot
-        ) {
-            let schedule =
-                self.gain
-                    .schedule(&cart_pole_of!(v), &lqr_design_of!(v), clock.start)?;
-            [v.K_x, v.K_x_dot, v.K_theta, v.K_theta_dot] = schedule.gain_at(clock.now);
-            v.F = schedule.control(clock.now, &state_of!(v), &[v.x_ref, 0.0, 0.0, 0.0]);
-        }
-        v.get(r)
-            .ok_or_else(|| format!("unknown value reference {r}").into())
-    }
-
-    fn set_real(&mut self, r: u32, value: f64) {
-        self.gain.values_changed();
-        self.values.set(r, value);
-        // theta_start sets theta too; theta set directly leaves theta_start: the last set wins.
-        if let Some(state) = Values::set_by_start_parameter(r) {
-            self.values.set(state, value);
-        }
+        controller_outputs!(self, r, clock);
+        Ok(())
     }
 
     fn exit_initialization(&mut self, clock: &Clock) -> Result<(), ModelError> {
@@ -103,10 +84,7 @@ impl Model for InvertedPendulumLqr {
                 self.gain.beyond_horizon_warning(time + step),
                 self.large_substep.check(step, h),
             ]),
-            Err(t) => StepOutcome::Diverged {
-                last_successful_time: t,
-                reason: divergence_reason(t),
-            },
+            Err(t) => diverged(t),
         })
     }
 

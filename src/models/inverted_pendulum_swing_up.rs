@@ -7,7 +7,7 @@
 //! events the indicators locate (`fmi2NewDiscreteStates`).
 
 use super::{vr, Values, INFO};
-use crate::fmi2::{Clock, EventUpdate, Model, ModelError, StepOutcome};
+use crate::fmi2::{Clock, EventUpdate, Model, ModelError, StepOutcome, ValueArray};
 use crate::models::{
     cart_pole_of, completed, divergence_reason, integrate_step, position, state_of,
     state_output_partial, substep_count, value_hooks, GainCache, LargeSubstepWarning,

@@ -6,7 +6,8 @@
 use super::{vr, Values, INFO};
 use crate::fmi2::{Clock, Model, ModelError, StepOutcome};
 use crate::models::{
-    cart_pole_of, controller_state_hooks, lqr_design_of, state_of, value_hooks, GainCache,
+    cart_pole_of, controller_outputs, controller_state_hooks, lqr_design_of, state_of, value_hooks,
+    GainCache,
 };
 
 #[derive(Default)]
@@ -18,26 +19,9 @@ pub struct LqrController {
 impl Model for LqrController {
     value_hooks!();
 
-    fn get_real(&mut self, r: u32, clock: &Clock) -> Result<f64, ModelError> {
-        if matches!(
-            r,
-            vr::F | vr::K_x | vr::K_x_dot | vr::K_theta | vr::K_theta_dot
-        ) {
-            let v = &mut self.values;
-            let schedule =
-                self.gain
-                    .schedule(&cart_pole_of!(v), &lqr_design_of!(v), clock.start)?;
-            [v.K_x, v.K_x_dot, v.K_theta, v.K_theta_dot] = schedule.gain_at(clock.now);
-            v.F = schedule.control(clock.now, &state_of!(v), &[v.x_ref, 0.0, 0.0, 0.0]);
-        }
-        self.values
-            .get(r)
-            .ok_or_else(|| format!("unknown value reference {r}").into())
-    }
-
-    fn set_real(&mut self, r: u32, value: f64) {
-        self.gain.values_changed();
-        self.values.set(r, value);
+    fn calculate(&mut self, r: u32, clock: &Clock) -> Result<(), ModelError> {
+        controller_outputs!(self, r, clock);
+        Ok(())
     }
 
     fn exit_initialization(&mut self, clock: &Clock) -> Result<(), ModelError> {

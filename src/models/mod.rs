@@ -131,15 +131,43 @@ impl LargeSubstepWarning {
 }
 
 /// A completed step's outcome with the warnings it raised (joined), if any.
-pub fn completed(warnings: impl IntoIterator<Item = Option<String>>) -> crate::fmi2::StepOutcome {
+pub fn completed<const N: usize>(warnings: [Option<String>; N]) -> crate::fmi2::StepOutcome {
     use crate::fmi2::StepOutcome;
+    // The step path: no warning, nothing to collect.
+    if warnings.iter().all(Option::is_none) {
+        return StepOutcome::Completed;
+    }
     let warnings: Vec<String> = warnings.into_iter().flatten().collect();
-    if warnings.is_empty() {
-        StepOutcome::Completed
-    } else {
-        StepOutcome::CompletedWithWarning(warnings.join("; "))
+    StepOutcome::CompletedWithWarning(warnings.join("; "))
+}
+
+/// The outcome of a step whose state stopped being finite after `t`, the last finite time.
+pub fn diverged(t: f64) -> crate::fmi2::StepOutcome {
+    crate::fmi2::StepOutcome::Diverged {
+        last_successful_time: t,
+        reason: divergence_reason(t),
     }
 }
+
+/// The controller's outputs, `F` and the gains `K_*` at `$clock`, computed into the model's
+/// values when one of them (`$vr`) is read (a model with fields `values` and `gain`).
+macro_rules! controller_outputs {
+    ($model:expr, $vr:expr, $clock:expr) => {
+        if matches!(
+            $vr,
+            vr::F | vr::K_x | vr::K_x_dot | vr::K_theta | vr::K_theta_dot
+        ) {
+            let v = &mut $model.values;
+            let schedule =
+                $model
+                    .gain
+                    .schedule(&cart_pole_of!(v), &lqr_design_of!(v), $clock.start)?;
+            [v.K_x, v.K_x_dot, v.K_theta, v.K_theta_dot] = schedule.gain_at($clock.now);
+            v.F = schedule.control($clock.now, &state_of!(v), &[v.x_ref, 0.0, 0.0, 0.0]);
+        }
+    };
+}
+pub(crate) use controller_outputs;
 
 /// The hooks every model gets from its generated module: its `INFO`, and its generated values (a
 /// field `values`), from which FMU states are saved and restored by default.
@@ -263,10 +291,14 @@ macro_rules! state_of {
 }
 pub(crate) use state_of;
 
-/// The FMU-state hooks of a controller model (one with a field `gain`): beyond its values, the
-/// one-warning flag; a restored model re-checks its gain schedule.
+/// The hooks of a controller model (one with a field `gain`): a value set or restored makes it
+/// re-check its gain schedule; an FMU state holds, beyond its values, the one-warning flag.
 macro_rules! controller_state_hooks {
     () => {
+        fn values_set(&mut self) {
+            self.gain.values_changed();
+        }
+
         fn extra_state(&self) -> Vec<f64> {
             vec![f64::from(u8::from(self.gain.warned_beyond_horizon))]
         }

@@ -6,7 +6,7 @@
 //! `fmi2NewDiscreteStates` does, at the events the indicators locate.
 
 use super::{vr, Values, INFO};
-use crate::fmi2::{Clock, EventUpdate, Model, ModelError, StepOutcome};
+use crate::fmi2::{Clock, EventUpdate, Model, ModelError, StepOutcome, ValueArray};
 use crate::models::{cart_pole_of, state_of, value_hooks, GainCache};
 use crate::physics::swing_up::{infinite_horizon_lqr, swing_energy_gradient, Held, SwingUpLaw};
 

@@ -1,4 +1,4 @@
-"""Fixtures for the fmpy test suite: the three exported FMUs (target/fmu/*.fmu).
+"""Fixtures for the fmpy test suite: the exported FMUs (target/fmu/*.fmu).
 
 The FMUs are written by `cargo run --release -- export` (tests/run.sh does it before pytest).
 A missing FMU makes the tests that need it fail loudly (an error at setup).

@@ -1,6 +1,7 @@
 """The layout shows the architecture (README, "Architecture"): the FMU runtime (the root package)
 depends on its maths and nothing else, the tools (tools/) depend on it and never the other way
-round, and the co-simulation master (tools/src/master/) runs any FMU: it names none of ours."""
+round, the model-description schema (schema/) is a tool of the build and the tests, never linked
+into the FMU binary, and the co-simulation master (tools/src/master/) runs any FMU: it names none of ours."""
 
 import json
 import re
@@ -22,10 +23,11 @@ def dependencies(package, kind=None):
     return {d["name"] for d in package["dependencies"] if d["kind"] == kind}
 
 
-def test_the_workspace_is_the_fmu_runtime_and_the_tools():
+def test_the_workspace_is_the_fmu_runtime_the_schema_and_the_tools():
     packages = workspace_packages()
-    assert sorted(packages) == ["pendulum-fmu", "pendulum-fmu-tools"]
+    assert sorted(packages) == ["pendulum-fmu", "pendulum-fmu-schema", "pendulum-fmu-tools"]
     assert packages["pendulum-fmu"]["manifest_path"] == str(REPO_ROOT / "Cargo.toml")
+    assert packages["pendulum-fmu-schema"]["manifest_path"] == str(REPO_ROOT / "schema" / "Cargo.toml")
     assert packages["pendulum-fmu-tools"]["manifest_path"] == str(REPO_ROOT / "tools" / "Cargo.toml")
 
 
@@ -37,6 +39,17 @@ def test_the_fmu_runtime_depends_on_its_maths_only():
     assert kinds == {"pendulum_fmu": ["cdylib", "rlib"]}
     # No binary in the runtime: the CLI is a tool.
     assert not [t for t in runtime["targets"] if "bin" in t["kind"]]
+
+
+def test_the_schema_serves_the_build_the_tests_and_the_tools_only():
+    packages = workspace_packages()
+    runtime = packages["pendulum-fmu"]
+    assert "pendulum-fmu-schema" in dependencies(runtime, "build")
+    assert "pendulum-fmu-schema" in dependencies(runtime, "dev")
+    assert "pendulum-fmu-schema" not in dependencies(runtime)
+    assert "pendulum-fmu-schema" in dependencies(packages["pendulum-fmu-tools"])
+    # The schema stands alone: it knows neither the runtime nor the tools.
+    assert not {"pendulum-fmu", "pendulum-fmu-tools"} & dependencies(packages["pendulum-fmu-schema"])
 
 
 def test_the_tools_depend_on_the_runtime_and_build_the_cli():
