@@ -8,7 +8,7 @@
 //! `fmi2Discard` (state StepFailed, `fmi2Terminated` true).
 
 use super::logger::{Logger, CATEGORY_CALLS};
-use super::model::{Clock, EventUpdate, Model, StepOutcome};
+use super::model::{sum_of_partials, Clock, EventUpdate, Model, StepOutcome};
 use super::types::*;
 use super::variables::{Causality, Initial, ModelInfo, Variability, VariableInfo, VariableKind};
 
@@ -169,6 +169,58 @@ fn start_pair_conflicts(info: &ModelInfo, sets: &[(u32, f64)]) -> Vec<String> {
 /// computed from them (the energy of a state of 1e200).
 fn not_finite(name: &str, value: f64) -> String {
     format!("{name} = {value}: the value computed from the current values is not finite (they are too large)")
+}
+
+/// Why `variable` cannot be a known (`is_known`) or an unknown of `fmi2GetDirectionalDerivative`
+/// now, if it cannot. Unknowns: outputs and state derivatives (in Initialization Mode also
+/// calculated parameters). Knowns: inputs, continuous states and the independent variable (in
+/// Initialization Mode also every initial="exact" variable: parameters, state outputs).
+fn partial_role_refusal(
+    info: &ModelInfo,
+    variable: &VariableInfo,
+    is_known: bool,
+    initializing: bool,
+) -> Option<String> {
+    let vr = variable.value_reference;
+    let fits = if is_known {
+        matches!(
+            variable.causality,
+            Causality::Input | Causality::Independent
+        ) || info.continuous_states.contains(&vr)
+            || (initializing && variable.initial == Some(Initial::Exact))
+    } else {
+        variable.causality == Causality::Output
+            || info.derivatives.contains(&vr)
+            || (initializing && variable.causality == Causality::CalculatedParameter)
+    };
+    if fits {
+        None
+    } else if is_known && variable.causality == Causality::Parameter {
+        Some(format!(
+            "{} is a parameter: parameters are knowns in Initialization Mode only (of the InitialUnknowns); after it they are fixed",
+            variable.name
+        ))
+    } else {
+        Some(format!(
+            "{} cannot be {} (the unknowns are outputs and state derivatives; the knowns are inputs, continuous states and the independent variable, and in Initialization Mode also the parameters and other variables with initial=\"exact\")",
+            variable.name,
+            if is_known { "a known" } else { "an unknown" }
+        ))
+    }
+}
+
+/// `knowns` with each `NAME_start` parameter replaced by `NAME`, the variable it sets: a partial
+/// with respect to one is the partial with respect to the other.
+fn set_by_start_parameters(info: &ModelInfo, knowns: &[u32]) -> Vec<u32> {
+    knowns
+        .iter()
+        .map(|&known| {
+            info.start_parameters
+                .iter()
+                .find(|(start, _)| *start == known)
+                .map_or(known, |&(_, set)| set)
+        })
+        .collect()
 }
 
 pub struct Instance {
@@ -957,9 +1009,11 @@ impl Instance {
     }
 
     /// `fmi2GetDirectionalDerivative`: `dv_unknown = J dv_known` with `J` the partial
-    /// derivatives of the outputs `unknowns` with respect to the knowns `knowns`: the inputs and
-    /// the independent variable (time), and in Model Exchange the continuous states — the
-    /// knowns of the ModelStructure (FMI 2.0, 2.2.8), which lists time where it is one.
+    /// derivatives of `unknowns` with respect to `knowns` in the current mode (FMI 2.0, 2.1.9
+    /// and 2.2.8): after initialization, the outputs and state derivatives by the inputs, the
+    /// continuous states and the independent variable (time); in Initialization Mode also by
+    /// the knowns of the `InitialUnknowns`, the parameters and every other initial="exact"
+    /// variable, with time the start time.
     pub fn directional_derivative(
         &mut self,
         unknowns: &[u32],
@@ -970,51 +1024,41 @@ impl Instance {
         self.answering(|i| {
             const F: &str = "fmi2GetDirectionalDerivative";
             i.check_state(F, allowed::DIRECTIONAL_DERIVATIVE)?;
-            let me = i.interface == Interface::ModelExchange;
-            let info = i.info;
+            let initializing = i.state == State::InitializationMode;
             for (vr, is_known) in unknowns
                 .iter()
                 .map(|vr| (vr, false))
                 .chain(knowns.iter().map(|vr| (vr, true)))
             {
                 let variable = i.variable(F, *vr)?;
-                let fits = if is_known {
-                    variable.causality == Causality::Input
-                        || variable.causality == Causality::Independent
-                        || (me && info.continuous_states.contains(vr))
-                } else {
-                    variable.causality == Causality::Output || (me && info.derivatives.contains(vr))
-                };
-                if !fits {
-                    let why = format!(
-                        "{} cannot be {} (the unknowns are outputs, and in Model Exchange state derivatives; the knowns are inputs and the independent variable, and in Model Exchange continuous states)",
-                        variable.name,
-                        if is_known { "a known" } else { "an unknown" }
-                    );
+                if let Some(why) = partial_role_refusal(i.info, variable, is_known, initializing) {
                     return Err(Refusal::new(F, why));
                 }
             }
             if let Some(bad) = dv_known.iter().find(|v| !v.is_finite()) {
-                return Err(Refusal::new(F, format!("dvKnown = {bad} refused: every value must be finite"),
+                return Err(Refusal::new(
+                    F,
+                    format!("dvKnown = {bad} refused: every value must be finite"),
                 ));
             }
-            for (unknown, out) in unknowns.iter().zip(dv_unknown.iter_mut()) {
-                let mut sum = 0.0;
-                for (known, dv) in knowns.iter().zip(dv_known) {
-                    match i
-                        .model
-                        .partial_derivative(*unknown, *known, &i.clock())
-                    {
-                        Ok(partial) => sum += partial * dv,
-                        Err(message) => return Err(Refusal::new(F, message.to_string())),
-                    }
-                }
-                if !sum.is_finite() {
-                    let name = i.info.variable(*unknown).map_or("?", |v| v.name);
-                    return Err(Refusal::new(F, not_finite(&format!("the derivative of {name}"), sum)));
-                }
-                *out = sum;
+            let clock = i.clock();
+            let mut out = vec![0.0; unknowns.len()];
+            let answer = if initializing {
+                let knowns = set_by_start_parameters(i.info, knowns);
+                i.model
+                    .initial_directional_derivative(unknowns, &knowns, dv_known, &mut out, &clock)
+            } else {
+                sum_of_partials(&mut *i.model, unknowns, knowns, dv_known, &mut out, &clock)
+            };
+            answer.map_err(|message| Refusal::new(F, message.to_string()))?;
+            if let Some((unknown, bad)) = unknowns.iter().zip(&out).find(|(_, v)| !v.is_finite()) {
+                let name = i.info.variable(*unknown).map_or("?", |v| v.name);
+                return Err(Refusal::new(
+                    F,
+                    not_finite(&format!("the derivative of {name}"), *bad),
+                ));
             }
+            dv_unknown.copy_from_slice(&out);
             Ok(fmi2OK)
         })
     }

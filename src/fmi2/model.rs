@@ -3,7 +3,7 @@
 //! model writes what is its own (how to compute a variable, how to step) and takes the defaults
 //! for the rest.
 
-use super::variables::ModelInfo;
+use super::variables::{Causality, ModelInfo};
 
 /// How a step ended.
 #[derive(Clone, Debug, PartialEq)]
@@ -99,16 +99,51 @@ pub trait Model {
     /// Integrate from `clock.now` over `step` (> 0).
     fn do_step(&mut self, clock: &Clock, step: f64) -> Result<StepOutcome, ModelError>;
 
-    /// The partial derivative of `unknown` (an output, or in Model Exchange a state derivative)
-    /// with respect to `known` (an input, the independent variable time, or in Model Exchange a
-    /// continuous state) at the current instant: what the ModelStructure declares, 0 where it
-    /// declares no dependency.
+    /// The partial derivative of `unknown` (an output or a state derivative) with respect to
+    /// `known` (an input, the independent variable time, or a continuous state) at the current
+    /// instant: what the ModelStructure declares, 0 where it declares no dependency. Outside
+    /// Initialization Mode, in both interfaces (see [`Model::initial_directional_derivative`]
+    /// for inside it).
     fn partial_derivative(
         &mut self,
         unknown: u32,
         known: u32,
         clock: &Clock,
     ) -> Result<f64, ModelError>;
+
+    /// Initialization Mode: `out = J seed`, `J` the partial derivatives of `unknowns` (initial
+    /// unknowns, or outputs) with respect to `knowns`, the knowns of the `InitialUnknowns`:
+    /// inputs, variables with initial="exact" (parameters, state outputs) and time, which is
+    /// the start time there (a `*_start` parameter arrives as the variable it sets). One call
+    /// for the whole seed, so that a model whose partials cost a solve per direction (the LQR
+    /// gain's sensitivity) does it once. By default the knowns that mean the same as after
+    /// initialization (inputs, continuous states) go through [`Model::partial_derivative`]
+    /// and any other is refused.
+    fn initial_directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+        clock: &Clock,
+    ) -> Result<(), ModelError> {
+        let info = self.info();
+        let served = |vr: &u32| {
+            info.continuous_states.contains(vr)
+                || info
+                    .variable(*vr)
+                    .is_some_and(|v| v.causality == Causality::Input)
+        };
+        if let Some(other) = knowns.iter().find(|vr| !served(vr)) {
+            let name = info.variable(*other).map_or("?", |v| v.name);
+            return Err(format!(
+                "{} gives no partial derivatives with respect to {name} in Initialization Mode",
+                info.model_identifier
+            )
+            .into());
+        }
+        sum_of_partials(self, unknowns, knowns, seed, out, clock)
+    }
 
     /// The Integer variable `vr` (known to be one) at `clock`; by default its stored value.
     fn get_integer(&mut self, vr: u32, _clock: &Clock) -> Result<i32, ModelError> {
@@ -195,6 +230,26 @@ pub trait Model {
     fn state_len(&self) -> usize {
         self.values().count() + self.extra_state().len()
     }
+}
+
+/// `out = J seed` from [`Model::partial_derivative`], one partial at a time: the directional
+/// derivative outside Initialization Mode, and inside it by default.
+pub fn sum_of_partials<M: Model + ?Sized>(
+    model: &mut M,
+    unknowns: &[u32],
+    knowns: &[u32],
+    seed: &[f64],
+    out: &mut [f64],
+    clock: &Clock,
+) -> Result<(), ModelError> {
+    for (unknown, result) in unknowns.iter().zip(out.iter_mut()) {
+        let mut sum = 0.0;
+        for (known, dv) in knowns.iter().zip(seed) {
+            sum += model.partial_derivative(*unknown, *known, clock)? * dv;
+        }
+        *result = sum;
+    }
+    Ok(())
 }
 
 /// How the FMI layer finds and builds a model: `fmi2Instantiate` picks the factory whose GUID the

@@ -2,6 +2,7 @@
 
 use super::{vr, Values, INFO};
 use crate::fmi2::{Clock, Model, ModelError, StepOutcome};
+use crate::models::initial_partials::{initial_directional_derivative, InitialPoint};
 use crate::models::{
     cart_pole_of, completed, divergence_reason, integrate_step, position, state_of,
     state_output_partial, value_hooks, LargeSubstepWarning,
@@ -102,5 +103,27 @@ impl Model for InvertedPendulum {
             None if known == vr::F => b[row],
             None => 0.0,
         })
+    }
+
+    fn initial_directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+        clock: &Clock,
+    ) -> Result<(), ModelError> {
+        let v = &self.values;
+        let plant = cart_pole_of!(v);
+        plant.validate()?;
+        let point = InitialPoint {
+            plant,
+            controller: None,
+            t: clock.now,
+            w: state_of!(v),
+            w_ref: [0.0; 4],
+            force: v.F,
+        };
+        initial_directional_derivative(&INFO, &point, (unknowns, knowns), seed, out)
     }
 }

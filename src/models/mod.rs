@@ -3,6 +3,7 @@
 //! file here (see the README, "Adding a model").
 
 pub mod documentation;
+pub mod initial_partials;
 
 // One module per `modelDescription/<Model>.xml`, named in snake case (`inverted_pendulum`): its
 // generated variables, start values and `INFO`, with the model's hooks (`src/models/<model>.rs`)
