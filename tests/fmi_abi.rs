@@ -473,7 +473,8 @@ fn undeclared_capabilities() {
     let api = api();
     let fmu = Fmu::new(Model::InvertedPendulum);
     let c = fmu.c;
-    let vr = [fmu.model.vr("theta")];
+    // E: an output that is no state, so never a known.
+    let vr = [fmu.model.vr("E")];
     let vr_p = vr.as_ptr();
     let order = [1 as fmi2Integer];
     let order_p = order.as_ptr();
@@ -495,7 +496,7 @@ fn undeclared_capabilities() {
     type Call = (&'static str, Box<dyn Fn() -> fmi2Status>);
     // FMU states and directional derivatives are declared (tests/fmi_fmu_state.rs); here they
     // are only handed things that are not ours: a made-up state handle, a blob that is no
-    // state, an output as a known.
+    // state, an output that is no state as a known.
     let calls: Vec<Call> = vec![
         (
             "fmi2SetFMUstate",

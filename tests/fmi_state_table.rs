@@ -210,21 +210,22 @@ fn table() -> Vec<(&'static str, &'static [S], Call, fmi2Status)> {
         (
             "fmi2GetDirectionalDerivative",
             GET,
-            |f| {
-                let mut out = [0.0];
-                // SAFETY: one unknown, one known, arrays of that length.
-                unsafe {
-                    (f.api.fmi2GetDirectionalDerivative)(
-                        f.c,
-                        [f.model.vr("F")].as_ptr(),
-                        1,
-                        [f.model.vr("x_ref")].as_ptr(),
-                        1,
-                        [1.0].as_ptr(),
-                        out.as_mut_ptr(),
-                    )
-                }
-            },
+            |f| f.partials(&["F"], "x_ref").0,
+            fmi2OK,
+        ),
+        // A state derivative (listed under <Derivatives>) is an unknown in every state where
+        // the function is allowed, Step Mode included.
+        (
+            "fmi2GetDirectionalDerivative",
+            GET,
+            |f| f.partials(&["der(x_dot)"], "F_disturbance").0,
+            fmi2OK,
+        ),
+        // A parameter is a known in Initialization Mode only (of the InitialUnknowns).
+        (
+            "fmi2GetDirectionalDerivative",
+            &[InitializationMode],
+            |f| f.partials(&["K_x"], "r").0,
             fmi2OK,
         ),
         // Every instance in Step Complete here is at t = 0.
@@ -602,20 +603,14 @@ fn me_table() -> Vec<(&'static str, &'static [M], MeCall, fmi2Status)> {
         (
             "fmi2GetDirectionalDerivative",
             GET,
-            |f| {
-                let mut out = [0.0];
-                unsafe {
-                    (f.api.fmi2GetDirectionalDerivative)(
-                        f.c,
-                        [f.model.vr("der(theta_dot)")].as_ptr(),
-                        1,
-                        [f.model.vr("theta")].as_ptr(),
-                        1,
-                        [1.0].as_ptr(),
-                        out.as_mut_ptr(),
-                    )
-                }
-            },
+            |f| f.partials(&["der(theta_dot)"], "theta").0,
+            fmi2OK,
+        ),
+        // A parameter is a known in Initialization Mode only (of the InitialUnknowns).
+        (
+            "fmi2GetDirectionalDerivative",
+            &[InitializationMode],
+            |f| f.partials(&["der(theta_dot)", "K_x"], "r").0,
             fmi2OK,
         ),
         // Co-Simulation functions: never allowed for a Model Exchange instance.

@@ -318,3 +318,49 @@ fn string_variables_are_set_read_and_kept_in_fmu_states() {
         fmi2FreeInstance(c);
     }
 }
+
+/// `fmi2GetDirectionalDerivative` of `unknowns` by one known, seed 1: the status and partials.
+fn partials(c: fmi2Component, unknowns: &[u32], known: u32) -> (fmi2Status, Vec<f64>) {
+    let mut out = vec![f64::NAN; unknowns.len()];
+    // SAFETY: `unknowns.len()` unknowns and results, one known and its seed.
+    let status = unsafe {
+        fmi2GetDirectionalDerivative(
+            c,
+            unknowns.as_ptr(),
+            unknowns.len(),
+            &known,
+            1,
+            &1.0,
+            out.as_mut_ptr(),
+        )
+    };
+    (status, out)
+}
+
+/// A model that writes no Initialization Mode hook of its own: its partials by the states and
+/// inputs are served there as after it, a parameter as a known is refused (not answered 0), and
+/// only Real variables take part.
+#[test]
+fn initialization_mode_partials_default_to_the_states_and_inputs() {
+    for interface in [fmi2CoSimulation, fmi2ModelExchange] {
+        let c = instantiate(interface);
+        // SAFETY: `c` is a live instance.
+        unsafe {
+            assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), fmi2OK);
+            assert_eq!(fmi2EnterInitializationMode(c), fmi2OK);
+        }
+        assert_eq!(partials(c, &[vr::der_h], vr::v), (fmi2OK, vec![1.0]));
+        assert_eq!(partials(c, &[vr::der_h], vr::g).0, fmi2Error);
+        // SAFETY: `c` is live, and freed once.
+        unsafe { fmi2FreeInstance(c) };
+        let c = instantiate(interface);
+        // SAFETY: as above.
+        unsafe {
+            assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), fmi2OK);
+            assert_eq!(fmi2EnterInitializationMode(c), fmi2OK);
+        }
+        assert_eq!(partials(c, &[vr::bounces], vr::v).0, fmi2Error);
+        // SAFETY: as above.
+        unsafe { fmi2FreeInstance(c) };
+    }
+}

@@ -181,6 +181,13 @@ fn partial_role_refusal(
     is_known: bool,
     initializing: bool,
 ) -> Option<String> {
+    if variable.kind != VariableKind::Real {
+        return Some(format!(
+            "{} is an {} variable: directional derivatives are of and by Real variables",
+            variable.name,
+            variable.kind.name()
+        ));
+    }
     let vr = variable.value_reference;
     let fits = if is_known {
         matches!(
