@@ -13,7 +13,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from fmu_helpers import REPO_ROOT
+from fmu_helpers import REPO_ROOT, Instance
 from pendulum_ref import PAPER, WEIGHTS, FiniteHorizonGain, lqr_gain, plant_params
 
 PLANT_NAMES = tuple(PAPER)
@@ -109,3 +109,30 @@ def test_finite_horizon_dk_matches_scipy_riccati_differences():
         # worst, for terminal_weight).
         assert error < 1e-5, f"dK(0)/d{name}: ours {dk[name]}, differences {fd} ({error:.1e})"
         print(f"finite horizon dK(0)/d{name}: relative difference {error:.1e}")
+
+
+@pytest.mark.parametrize("model", ["LqrController", "InvertedPendulumLqr"])
+@pytest.mark.parametrize("point", list(POINTS))
+def test_the_fmus_serve_dk_through_fmi2_get_directional_derivative(all_fmus, model, point):
+    """The same derivatives from the FMUs, through fmpy's fmi2GetDirectionalDerivative in
+    Initialization Mode (the gains are initial unknowns, the parameters their knowns), in both
+    interfaces, against the python-control differences."""
+    values = POINTS[point]
+    names = ("r",) + WEIGHTS + PLANT_NAMES
+    gains = ["K_x", "K_x_dot", "K_theta", "K_theta_dot"]
+    differences = {name: central_difference(reference_gain, values, name) for name in names}
+    worst = 0.0
+    for model_exchange in (False, True):
+        with Instance(all_fmus[model], instance_name="dK", model_exchange=model_exchange) as fmu:
+            fmu.set(**values)
+            fmu.slave.setupExperiment(startTime=0.0)
+            fmu.slave.enterInitializationMode()
+            unknowns = [fmu.vr[k] for k in gains]
+            for name in names:
+                dk = np.array(fmu.slave.getDirectionalDerivative(unknowns, [fmu.vr[name]], [1.0]))
+                fd = differences[name]
+                error = np.max(np.abs(dk - fd)) / max(np.max(np.abs(fd)), 1e-6)
+                worst = max(worst, error)
+                # As above: the reference's own rounding over the difference step.
+                assert error < 1e-6, f"{model} dK/d{name}: FMU {dk}, differences {fd} ({error:.1e})"
+    print(f"{model}, {point}: worst relative difference {worst:.1e}")

@@ -32,6 +32,8 @@ from ctypes import c_double
 
 import pytest
 
+from fmpy.fmi1 import FMICallException
+
 from fmu_helpers import MODELS, Instance
 
 ME, CS = "ModelExchange", "CoSimulation"
@@ -231,8 +233,10 @@ def test_initial_unknowns_depend_on_exactly_the_declared_knowns(all_fmus, model)
                 p.set_known(*perturbed)
             return p.values(unknowns)
 
+    partial_problems = []
     for interface in (CS, ME):
         for n, point in enumerate(OPERATING_POINTS[model]):
+            where = f"{interface}, point {n}"
             base = initial_values(interface, point)
             with Probe(fmu, interface) as p:
                 p.set(**point)
@@ -240,9 +244,54 @@ def test_initial_unknowns_depend_on_exactly_the_declared_knowns(all_fmus, model)
                 start = p.values(knowns(md, "initialUnknowns"))
             for known, value in start.items():
                 after = initial_values(interface, point, (known, bump(value)))
-                observed.record(f"{interface}, point {n}", known, changed(base, after))
-    problems = observed.problems()
+                observed.record(where, known, changed(base, after))
+                at = lambda v: initial_values(interface, point, (known, v))  # noqa: E731
+                partial_problems += check_initial_partials(
+                    fmu, interface, point, known, value, at, observed, f"{where}, Initialization Mode")
+    problems = observed.problems() + partial_problems
     assert not problems, "\n".join(problems)
+
+
+def piecewise(md, point, known):
+    """Whether the LQR gain is piecewise in `known` at `point` (no derivative: refused)."""
+    finite_horizon = point.get("horizon", 0.0) > 0
+    has_gain = any(v.name == "horizon" for v in md.modelVariables)
+    return has_gain and (known == "horizon" or (known == "h_riccati" and finite_horizon))
+
+
+def check_initial_partials(fmu, interface, point, known, value, at, observed, where):
+    """Initialization Mode: fmi2GetDirectionalDerivative of every initial unknown by `known`
+    against the declared dependencies and a difference of the initial values `at(v)` with the
+    known set to v (central; one-sided of second order for a parameter at 0, whose rule is
+    ">= 0"); a piecewise known must be refused. The problems found, one line each."""
+    md = fmu.md
+    unknowns = [u.variable.name for u in md.initialUnknowns]
+    with Probe(fmu, interface) as p:
+        p.set(**point)
+        p.fmu.enterInitializationMode()
+        call = lambda: p.fmu.getDirectionalDerivative(  # noqa: E731
+            [p.vr[u] for u in unknowns], [p.vr[known]], [1.0])
+        if piecewise(md, point, known):
+            with pytest.raises(FMICallException):
+                call()
+            return []
+        partials = dict(zip(unknowns, call()))
+    parameter = any(v.name == known and v.causality == "parameter" for v in md.modelVariables)
+    eps = 1e-6 * max(1.0, abs(value))
+    if value == 0 and parameter:
+        zero, one, two = at(0.0), at(eps), at(2 * eps)
+        difference = {u: (4 * one[u] - two[u] - 3 * zero[u]) / (2 * eps) for u in unknowns}
+    else:
+        plus, minus = at(value + eps), at(value - eps)
+        difference = {u: (plus[u] - minus[u]) / (2 * eps) for u in unknowns}
+    problems = []
+    for unknown in unknowns:
+        partial = partials[unknown]
+        if partial != 0 and known not in observed.declared[unknown]:
+            problems.append(f"{where}: d{unknown}/d{known} = {partial} undeclared")
+        if abs(partial - difference[unknown]) > 1e-6 * (1 + abs(partial)):
+            problems.append(f"{where}: d{unknown}/d{known} = {partial}, difference {difference[unknown]}")
+    return problems
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -256,9 +305,9 @@ def test_outputs_and_derivatives_depend_on_exactly_the_declared_knowns(all_fmus,
     observed = Observed(md, ["outputs", "derivatives"])
     partial_problems = []
     for interface in (CS, ME):
-        # fmi2GetDirectionalDerivative's unknowns: outputs, and in Model Exchange the derivatives.
-        with_partials = [u.variable.name for u in md.outputs] + (
-            [u.variable.name for u in md.derivatives] if interface == ME else [])
+        # fmi2GetDirectionalDerivative's unknowns: the outputs and the state derivatives, in
+        # Co-Simulation step mode too.
+        with_partials = unknowns
         for n, point in enumerate(OPERATING_POINTS[model]):
             where = f"{interface}, point {n}"
             with Probe(fmu, interface) as p:
