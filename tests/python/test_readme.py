@@ -1,7 +1,9 @@
-"""The README's fmpy example is run, so that it can never rot.
+"""The README's fmpy examples are run, so that they can never rot, and what they print is checked
+against an independent computation.
 
-Convention: README.md contains a line `<!-- readme-example -->` followed (blank lines allowed) by
-one fenced ```python block. That block is run with this interpreter (the test venv's python), in a
+Convention: README.md contains a line `<!-- readme-example -->` (the simulation) and a line
+`<!-- readme-example: gain-sensitivity -->` (dK/dr), each followed (blank lines allowed) by one
+fenced ```python block. A block is run with this interpreter (the test venv's python), in a
 subprocess whose working directory is the repository root.
 """
 
@@ -15,20 +17,21 @@ import pytest
 from fmu_helpers import REPO_ROOT
 
 MARKER = "<!-- readme-example -->"
+SENSITIVITY_MARKER = "<!-- readme-example: gain-sensitivity -->"
 
 
-def extract_example(text):
+def extract_example(text, marker=MARKER):
     lines = text.splitlines()
-    marks = [i for i, line in enumerate(lines) if line.strip() == MARKER]
+    marks = [i for i, line in enumerate(lines) if line.strip() == marker]
     if not marks:
-        pytest.fail(f"README.md has no line {MARKER!r} marking the Python example", pytrace=False)
+        pytest.fail(f"README.md has no line {marker!r} marking the Python example", pytrace=False)
     if len(marks) > 1:
-        pytest.fail(f"README.md has {len(marks)} lines {MARKER!r}; expected exactly one", pytrace=False)
+        pytest.fail(f"README.md has {len(marks)} lines {marker!r}; expected exactly one", pytrace=False)
     i = marks[0] + 1
     while i < len(lines) and not lines[i].strip():
         i += 1
     if i >= len(lines) or not re.fullmatch(r"```\s*python\s*", lines[i].strip()):
-        pytest.fail(f"the line after {MARKER!r} must open a ```python block", pytrace=False)
+        pytest.fail(f"the line after {marker!r} must open a ```python block", pytrace=False)
     body = []
     for line in lines[i + 1:]:
         if line.strip().startswith("```"):
@@ -37,12 +40,12 @@ def extract_example(text):
     pytest.fail("the README's ```python block after the marker is never closed", pytrace=False)
 
 
-def run_example(tmp_path):
-    """The README's example run in a subprocess: (its code, the CompletedProcess)."""
+def run_example(tmp_path, marker=MARKER):
+    """The README's example after `marker` run in a subprocess: (its code, the CompletedProcess)."""
     readme = REPO_ROOT / "README.md"
     if not readme.is_file():
-        pytest.fail(f"{readme} is missing (it must hold the fmpy example after {MARKER!r})", pytrace=False)
-    code = extract_example(readme.read_text(encoding="utf-8"))
+        pytest.fail(f"{readme} is missing (it must hold the fmpy example after {marker!r})", pytrace=False)
+    code = extract_example(readme.read_text(encoding="utf-8"), marker)
     assert code.strip(), "the README's Python example is empty"
     script = tmp_path / "readme_example.py"
     script.write_text(code, encoding="utf-8")
@@ -103,3 +106,31 @@ def test_readme_python_example_prints_the_independent_answer(tmp_path):
     for (name, (value, rk2_error)), printed in zip(expected.items(), found.groups()):
         error = abs(float(printed) - value)
         assert error <= half_unit_in_last_place(printed) + rk2_error, (name, printed, value)
+
+
+# What the sensitivity example prints: dK/dr from the FMU, then by python-control differences.
+SENSITIVITY_PRINTED = re.compile(r"dK/dr, fmi2GetDirectionalDerivative: (.+)\ndK/dr, python-control differences: +(.+)")
+
+
+def test_readme_gain_sensitivity_example_prints_the_independent_answer(tmp_path):
+    """The dK/dr the example reads from the FMU is the derivative of python-control's gain
+    (pendulum_ref.py, cross-checked with scipy's CARE) by Richardson-extrapolated central
+    differences (O(e^4), e = 1e-3: 1e-12 truncation, 1e-13 rounding), to the printed digits; the
+    example's own plain differences (e = 1e-5) are within their truncation error, 1e-8."""
+    from pendulum_ref import lqr_gain, plant_params
+
+    code, proc = run_example(tmp_path, SENSITIVITY_MARKER)
+    assert proc.returncode == 0, f"--- code ---\n{code}--- stdout ---\n{proc.stdout}--- stderr ---\n{proc.stderr}"
+    found = SENSITIVITY_PRINTED.search(proc.stdout)
+    assert found, f"the example printed no dK/dr lines: {proc.stdout!r}"
+    p = plant_params()
+
+    def central(e):
+        return (lqr_gain(p, r=1.0 + e) - lqr_gain(p, r=1.0 - e)) / (2 * e)
+
+    reference = (4 * central(5e-4) - central(1e-3)) / 3
+    ours, differences = (found.group(i).split() for i in (1, 2))
+    assert len(ours) == len(differences) == 4, found.group(0)
+    for name, printed, difference, value in zip(("K_x", "K_x_dot", "K_theta", "K_theta_dot"), ours, differences, reference):
+        assert abs(float(printed) - value) <= half_unit_in_last_place(printed) + 1e-10, (name, printed, value)
+        assert abs(float(difference) - value) <= 1e-8, (name, difference, value)
