@@ -7,29 +7,6 @@
 mod common;
 use common::*;
 
-/// `(unknown, knowns)` of the model description's `<InitialUnknowns>`, by name.
-fn initial_unknowns(model: Model) -> Vec<(String, Vec<String>)> {
-    let xml = model.xml();
-    let from = xml.find("<InitialUnknowns>").expect("InitialUnknowns");
-    let to = xml
-        .find("</InitialUnknowns>")
-        .expect("end of InitialUnknowns");
-    let variables = model.variables();
-    let name = |index: &str| {
-        variables[index.parse::<usize>().expect("index") - 1]
-            .name
-            .clone()
-    };
-    tags(&xml[from..to], "Unknown")
-        .iter()
-        .map(|tag| {
-            let unknown = name(&attribute(tag, "index").expect("index"));
-            let deps = attribute(tag, "dependencies").expect("dependencies");
-            (unknown, deps.split_whitespace().map(name).collect())
-        })
-        .collect()
-}
-
 const FRICTION: &[(&str, f64)] = &[("b", 0.3), ("c", 0.05)];
 const FINITE_HORIZON: &[(&str, f64)] = &[
     ("horizon", 1.5),

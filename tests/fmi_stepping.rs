@@ -367,47 +367,41 @@ fn invalid_parameters_are_refused_naming_the_parameter() {
             // And the instance is in the Error state.
             assert_eq!(fmu.do_step(0.0, 0.01), fmi2Error, "{what}");
 
-            // The same value set before Initialization Mode.
-            let fmu = Fmu::new(model);
-            assert_eq!(fmu.set(name, value), fmi2OK);
-            assert_eq!(fmu.setup(0.0, None), fmi2OK);
-            assert_eq!(fmu.enter_init(), fmi2OK);
-            // Reading the calculated outputs in Initialization Mode either works (finite values,
-            // when they do not depend on the parameter) or is refused naming the parameter.
-            let calculated: Vec<_> = model
-                .variables()
-                .into_iter()
-                .filter(|v| v.start.is_none())
-                .collect();
-            let mut refused_early = false;
-            for v in &calculated {
-                let (status, values) = fmu.get_reals(&[v.value_reference]);
-                if status == fmi2OK {
-                    assert!(
-                        values[0].is_finite(),
-                        "{what}: {} = {} reported as OK",
-                        v.name,
-                        values[0]
-                    );
-                } else {
-                    assert_eq!(status, fmi2Error, "{what}: {}", v.name);
-                    let errors = fmu.assert_error_logged("fmi2GetReal");
-                    assert!(
-                        errors.iter().any(|r| names_word(&r.message, name)),
-                        "{what}: {errors:?}"
-                    );
-                    refused_early = true;
-                    break;
+            // The same value set before Initialization Mode: each calculated variable that
+            // depends on the parameter (its InitialUnknowns entry lists it) is refused when it
+            // is first read, naming the parameter, as the README's fault rules say.
+            let before_initialization = || {
+                let fmu = Fmu::new(model);
+                assert_eq!(fmu.set(name, value), fmi2OK);
+                assert_eq!(fmu.setup(0.0, None), fmi2OK);
+                assert_eq!(fmu.enter_init(), fmi2OK);
+                fmu
+            };
+            let mut dependents = 0;
+            for (unknown, knowns) in initial_unknowns(model) {
+                if !knowns.iter().any(|k| k == name) {
+                    continue;
                 }
-            }
-            if !refused_early {
-                assert_eq!(fmu.exit_init(), fmi2Error, "{what}");
-                let errors = fmu.assert_error_logged("fmi2ExitInitializationMode");
+                dependents += 1;
+                let fmu = before_initialization();
+                let (status, _) = fmu.get_reals(&[model.vr(&unknown)]);
+                assert_eq!(status, fmi2Error, "{what}: reading {unknown}");
+                let errors = fmu.assert_error_logged("fmi2GetReal");
                 assert!(
                     errors.iter().any(|r| names_word(&r.message, name)),
                     "{what}: {errors:?}"
                 );
             }
+            // Only h (the integrator's step) reaches no calculated variable.
+            assert_eq!(dependents == 0, name == "h", "{what}: {dependents} dependents");
+            // And, with nothing read, at the latest by fmi2ExitInitializationMode.
+            let fmu = before_initialization();
+            assert_eq!(fmu.exit_init(), fmi2Error, "{what}");
+            let errors = fmu.assert_error_logged("fmi2ExitInitializationMode");
+            assert!(
+                errors.iter().any(|r| names_word(&r.message, name)),
+                "{what}: {errors:?}"
+            );
             // fmi2Reset restores the valid defaults.
             assert_eq!(fmu.reset(), fmi2OK);
             fmu.initialize();

@@ -1207,6 +1207,29 @@ pub fn assert_close(actual: f64, expected: f64, abs: f64, what: &str) {
     );
 }
 
+/// `(unknown, knowns)` of the model description's `<InitialUnknowns>`, by name.
+pub fn initial_unknowns(model: Model) -> Vec<(String, Vec<String>)> {
+    let xml = model.xml();
+    let from = xml.find("<InitialUnknowns>").expect("InitialUnknowns");
+    let to = xml
+        .find("</InitialUnknowns>")
+        .expect("end of InitialUnknowns");
+    let variables = model.variables();
+    let name = |index: &str| {
+        variables[index.parse::<usize>().expect("index") - 1]
+            .name
+            .clone()
+    };
+    tags(&xml[from..to], "Unknown")
+        .iter()
+        .map(|tag| {
+            let unknown = name(&attribute(tag, "index").expect("index"));
+            let deps = attribute(tag, "dependencies").expect("dependencies");
+            (unknown, deps.split_whitespace().map(name).collect())
+        })
+        .collect()
+}
+
 /// Whether `word` occurs in `text` as a whole identifier token.
 pub fn names_word(text: &str, word: &str) -> bool {
     text.split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
