@@ -1,5 +1,6 @@
 //! The LQR gain and its exact derivatives with respect to the design's parameters, from the
-//! library's physics (the maths the FMUs will serve through `fmi2GetDirectionalDerivative`).
+//! library's physics (the maths the FMUs serve through `fmi2GetDirectionalDerivative` in
+//! Initialization Mode).
 //!
 //! ```text
 //! cargo run --release --example lqr_sensitivity -- [NAME=VALUE ...] [--by NAME ...]

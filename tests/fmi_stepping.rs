@@ -393,7 +393,11 @@ fn invalid_parameters_are_refused_naming_the_parameter() {
                 );
             }
             // Only h (the integrator's step) reaches no calculated variable.
-            assert_eq!(dependents == 0, name == "h", "{what}: {dependents} dependents");
+            assert_eq!(
+                dependents == 0,
+                name == "h",
+                "{what}: {dependents} dependents"
+            );
             // And, with nothing read, at the latest by fmi2ExitInitializationMode.
             let fmu = before_initialization();
             assert_eq!(fmu.exit_init(), fmi2Error, "{what}");

@@ -7,7 +7,7 @@
 //! vector is) costs one Lyapunov solve for a constant gain, one tangent sweep for a table.
 //!
 //! How `fmi2GetDirectionalDerivative(vUnknown, vKnown, dvKnown)` maps onto it (Initialization
-//! Mode, the `InitialUnknowns` of the model description):
+//! Mode, the `InitialUnknowns` of the model description; `crate::models::initial_partials`):
 //! 1. Build one [`ParameterDirection`] from [`ParameterDirection::ZERO`] with
 //!    [`ParameterDirection::seed`]`(name, dv)` for every known that is a parameter; the
 //!    `*_start` knowns (or the state outputs), `x_ref`, `F_disturbance` and the controller's
