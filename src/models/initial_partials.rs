@@ -183,3 +183,37 @@ pub fn initial_directional_derivative(
     }
     Ok(())
 }
+
+/// The Initialization Mode hook of a model with an LQR controller (fields `values` and `gain`,
+/// the cart-pole's parameter and state names): `|v| disturbance` is the force on the cart
+/// besides the controller's, from the values `v`.
+macro_rules! controller_initial_partials {
+    (|$v:ident| $disturbance:expr) => {
+        fn initial_directional_derivative(
+            &mut self,
+            unknowns: &[u32],
+            knowns: &[u32],
+            seed: &[f64],
+            out: &mut [f64],
+            clock: &$crate::fmi2::Clock,
+        ) -> Result<(), $crate::fmi2::ModelError> {
+            use $crate::models::initial_partials::{initial_directional_derivative, InitialPoint};
+            let $v = &self.values;
+            let point = InitialPoint::controlled(
+                &mut self.gain,
+                (
+                    $crate::models::cart_pole_of!($v),
+                    $crate::models::lqr_design_of!($v),
+                ),
+                (
+                    $crate::models::state_of!($v),
+                    [$v.x_ref, 0.0, 0.0, 0.0],
+                    $disturbance,
+                ),
+                clock,
+            )?;
+            initial_directional_derivative(&INFO, &point, (unknowns, knowns), seed, out)
+        }
+    };
+}
+pub(crate) use controller_initial_partials;

@@ -3,7 +3,7 @@
 
 use super::{vr, Values, INFO};
 use crate::fmi2::{Clock, Model, ModelError, StepOutcome};
-use crate::models::initial_partials::{initial_directional_derivative, InitialPoint};
+use crate::models::initial_partials::controller_initial_partials;
 use crate::models::{
     cart_pole_of, completed, controller_state_hooks, divergence_reason, integrate_step,
     lqr_design_of, position, state_of, state_output_partial, value_hooks, GainCache,
@@ -164,21 +164,5 @@ impl Model for InvertedPendulumLqr {
         })
     }
 
-    fn initial_directional_derivative(
-        &mut self,
-        unknowns: &[u32],
-        knowns: &[u32],
-        seed: &[f64],
-        out: &mut [f64],
-        clock: &Clock,
-    ) -> Result<(), ModelError> {
-        let v = &self.values;
-        let point = InitialPoint::controlled(
-            &mut self.gain,
-            (cart_pole_of!(v), lqr_design_of!(v)),
-            (state_of!(v), [v.x_ref, 0.0, 0.0, 0.0], v.F_disturbance),
-            clock,
-        )?;
-        initial_directional_derivative(&INFO, &point, (unknowns, knowns), seed, out)
-    }
+    controller_initial_partials!(|v| v.F_disturbance);
 }

@@ -5,7 +5,7 @@
 
 use super::{vr, Values, INFO};
 use crate::fmi2::{Clock, Model, ModelError, StepOutcome};
-use crate::models::initial_partials::{initial_directional_derivative, InitialPoint};
+use crate::models::initial_partials::controller_initial_partials;
 use crate::models::{
     cart_pole_of, controller_state_hooks, lqr_design_of, state_of, value_hooks, GainCache,
 };
@@ -95,21 +95,5 @@ impl Model for LqrController {
         })
     }
 
-    fn initial_directional_derivative(
-        &mut self,
-        unknowns: &[u32],
-        knowns: &[u32],
-        seed: &[f64],
-        out: &mut [f64],
-        clock: &Clock,
-    ) -> Result<(), ModelError> {
-        let v = &self.values;
-        let point = InitialPoint::controlled(
-            &mut self.gain,
-            (cart_pole_of!(v), lqr_design_of!(v)),
-            (state_of!(v), [v.x_ref, 0.0, 0.0, 0.0], 0.0),
-            clock,
-        )?;
-        initial_directional_derivative(&INFO, &point, (unknowns, knowns), seed, out)
-    }
+    controller_initial_partials!(|_v| 0.0);
 }
