@@ -101,6 +101,10 @@ fn richardson(value: f64, is_parameter: bool, f: impl Fn(f64) -> Vec<f64>) -> Ve
         .collect()
 }
 
+fn is_variable(model: Model, name: &str) -> bool {
+    model.variables().iter().any(|v| v.name == name)
+}
+
 fn is_parameter(model: Model, name: &str) -> bool {
     model
         .variables()
@@ -117,6 +121,8 @@ fn initial_agreement(model: Model, fmu_type: fmi2Type) -> f64 {
         .iter()
         .flat_map(|(_, k)| k.iter().map(String::as_str))
         .collect();
+    // Also the knowns no initial unknown depends on: time (the start time) and h.
+    knowns.extend(["time", "h"].into_iter().filter(|k| is_variable(model, k)));
     knowns.sort();
     knowns.dedup();
     let mut worst = 0.0_f64;
@@ -223,7 +229,22 @@ fn no_derivative_is_refused_saying_why() {
         }
         let message = refused(model, FINITE_HORIZON, "F", "h_riccati");
         assert!(message.contains("piecewise"), "{message}");
+        // Under an infinite horizon nothing depends on h_riccati.
+        let fmu = in_initialization(model, fmi2CoSimulation, &[], None);
+        assert_eq!(
+            fmu.partials(&["F", "K_x"], "h_riccati"),
+            (fmi2OK, vec![0.0; 2])
+        );
     }
+    // An unknown that does not depend on the gain is served by horizon too (0).
+    let fmu = in_initialization(Model::InvertedPendulumLqr, fmi2CoSimulation, &[], None);
+    assert_eq!(
+        fmu.partials(&["E", "der(x)"], "horizon"),
+        (fmi2OK, vec![0.0; 2])
+    );
+    // A parameter is a known, never an unknown.
+    assert_eq!(fmu.partials(&["r"], "x_start").0, fmi2Error);
+    fmu.assert_error_logged("fmi2GetDirectionalDerivative");
     // Parameters are knowns of Initialization Mode only.
     for model in MODELS {
         let fmu = Fmu::new(model);
