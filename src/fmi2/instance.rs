@@ -183,7 +183,7 @@ fn partial_role_refusal(
 ) -> Option<String> {
     if variable.kind != VariableKind::Real {
         return Some(format!(
-            "{} is an {} variable: directional derivatives are of and by Real variables",
+            "{} is not a Real variable ({}): directional derivatives are of and by Real variables",
             variable.name,
             variable.kind.name()
         ));

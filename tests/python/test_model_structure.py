@@ -25,7 +25,10 @@ known: nothing may be missing. Every listed dependency must change its unknown a
 operating points at least: nothing may be spurious. The operating points are chosen so that each
 structural dependency shows: frictions on, a finite horizon with a terminal weight, and states
 and inputs away from zero. fmi2GetDirectionalDerivative must agree with both: a non-zero partial
-only where a dependency is listed, and equal to a central difference of the FMU's own values.
+only where a dependency is listed, and equal to a central difference of the FMU's own values;
+after initialization for the outputs and state derivatives (in both interfaces), in
+Initialization Mode for the initial unknowns by every known there, parameters included (the
+LQR gain's grid parameters, in which it is piecewise, must be refused).
 """
 
 from ctypes import c_double
