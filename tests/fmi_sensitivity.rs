@@ -242,9 +242,35 @@ fn no_derivative_is_refused_saying_why() {
         fmu.partials(&["E", "der(x)"], "horizon"),
         (fmi2OK, vec![0.0; 2])
     );
-    // A parameter is a known, never an unknown.
-    assert_eq!(fmu.partials(&["r"], "x_start").0, fmi2Error);
-    fmu.assert_error_logged("fmi2GetDirectionalDerivative");
+    // What is no unknown or no known now, and a seed that is no number: refused, saying so.
+    let refusal = |unknown: &str, known: &str, seed: f64, initializing: bool| {
+        let fmu = in_initialization(Model::InvertedPendulumLqr, fmi2CoSimulation, &[], None);
+        if !initializing {
+            assert_eq!(fmu.exit_init(), fmi2OK);
+        }
+        let mut out = [0.0];
+        // SAFETY: one unknown, one known, one seed and one result.
+        let status = unsafe {
+            (fmu.api.fmi2GetDirectionalDerivative)(
+                fmu.c,
+                [fmu.model.vr(unknown)].as_ptr(),
+                1,
+                [fmu.model.vr(known)].as_ptr(),
+                1,
+                [seed].as_ptr(),
+                out.as_mut_ptr(),
+            )
+        };
+        assert_eq!(status, fmi2Error, "d{unknown}/d{known}");
+        let errors = fmu.assert_error_logged("fmi2GetDirectionalDerivative");
+        errors.iter().map(|r| r.message.clone()).collect::<String>()
+    };
+    let message = refusal("r", "x_start", 1.0, true); // a parameter is a known, never an unknown
+    assert!(message.contains("r cannot be an unknown"), "{message}");
+    let message = refusal("F", "E", 1.0, false); // an output that is no state is never a known
+    assert!(message.contains("E cannot be a known"), "{message}");
+    let message = refusal("F", "x_ref", f64::NAN, false);
+    assert!(message.contains("dvKnown = NaN"), "{message}");
     // Parameters are knowns of Initialization Mode only.
     for model in MODELS {
         let fmu = Fmu::new(model);
