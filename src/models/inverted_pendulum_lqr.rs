@@ -3,6 +3,7 @@
 
 use super::{vr, Values, INFO};
 use crate::fmi2::{Clock, Model, ModelError, StepOutcome};
+use crate::models::initial_partials::controller_initial_partials;
 use crate::models::{
     cart_pole_of, completed, controller_outputs, controller_state_hooks, diverged, integrate_step,
     lqr_design_of, position, state_of, state_output_partial, value_hooks, GainCache,
@@ -140,4 +141,6 @@ impl Model for InvertedPendulumLqr {
             _ => 0.0,
         })
     }
+
+    controller_initial_partials!(|v| v.F_disturbance);
 }

@@ -5,6 +5,7 @@
 
 use super::{vr, Values, INFO};
 use crate::fmi2::{Clock, Model, ModelError, StepOutcome};
+use crate::models::initial_partials::controller_initial_partials;
 use crate::models::{
     cart_pole_of, controller_outputs, controller_state_hooks, lqr_design_of, state_of, value_hooks,
     GainCache,
@@ -77,4 +78,6 @@ impl Model for LqrController {
             _ => 0.0,
         })
     }
+
+    controller_initial_partials!(|_v| 0.0);
 }

@@ -1194,6 +1194,21 @@ pub fn assert_close(actual: f64, expected: f64, abs: f64, what: &str) {
     );
 }
 
+/// `(unknown, knowns)` of the model description's `<InitialUnknowns>`, by name.
+pub fn initial_unknowns(model: Model) -> Vec<(String, Vec<String>)> {
+    let description = model.description();
+    let name = |index: usize| description.variables[index - 1].name.clone();
+    description
+        .model_structure
+        .initial_unknowns
+        .iter()
+        .map(|u| {
+            let knowns = u.dependencies.as_deref().expect("dependencies");
+            (name(u.index), knowns.iter().map(|&k| name(k)).collect())
+        })
+        .collect()
+}
+
 /// Whether `word` occurs in `text` as a whole identifier token.
 pub fn names_word(text: &str, word: &str) -> bool {
     text.split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
