@@ -1,5 +1,5 @@
 //! The code of every model's generated module. `build.rs` reads `modelDescription/<Model>.xml`
-//! and writes one [`model_module!`] invocation per model: data only (value references, start
+//! and writes one `model_module!` invocation per model: data only (value references, start
 //! values, attributes); the code those data become is here, where the compiler and rustfmt see it.
 
 /// A stored value's type (`f64`, `i32`, `bool`, `String`): what each FMI accessor of a model's

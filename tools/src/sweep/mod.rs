@@ -551,7 +551,7 @@ fn ordered_map<S: serde::Serializer>(pairs: &&[(String, f64)], s: S) -> Result<S
     s.collect_map(pairs.iter().map(|(name, value)| (name, value)))
 }
 
-/// [`Plan`] as pretty-printed JSON.
+/// `Plan` as pretty-printed JSON.
 pub fn plan_json(spec: &Spec) -> String {
     let plan = Plan {
         fmu: spec.fmu.to_string_lossy().into_owned(),
