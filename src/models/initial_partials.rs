@@ -4,7 +4,8 @@
 //! (parameters, state, reference, force): one gain sensitivity (a Lyapunov solve, or a tangent
 //! sweep of the finite-horizon table) serves every unknown of the call, and it is computed only
 //! when an unknown depends on the gain and a parameter is seeded. Nothing of this runs on the
-//! step path.
+//! step path. A swing-up controller's force is its law's, with the discrete part (mode, sign)
+//! held (`crate::physics::swing_up_tangent`).
 
 use crate::fmi2::{ModelError, ModelInfo};
 use crate::models::GainCache;
@@ -14,6 +15,8 @@ use crate::physics::closed_loop_tangent::{
 };
 use crate::physics::lqr::{GainSchedule, LqrDesign};
 use crate::physics::sensitivity::{gain_schedule_tangent, ParameterDirection};
+use crate::physics::swing_up::{Held, SwingUpLaw};
+use crate::physics::swing_up_tangent::{swing_energy_tangent, SwingUpDirection};
 
 /// The FMI names of the state, its derivatives and the gains, in state order.
 const STATES: [&str; 4] = ["x", "x_dot", "theta", "theta_dot"];
@@ -26,6 +29,9 @@ pub struct Controller<'a> {
     pub design: LqrDesign,
     /// The start time, where a finite horizon starts.
     pub start: f64,
+    /// A swing-up law with its held discrete part, whose force replaces the LQR's (which it
+    /// uses while balancing); `None` for the LQR alone.
+    pub swing_up: Option<(SwingUpLaw, Held)>,
 }
 
 /// Where a cart-pole model is differentiated: its values at the start time.
@@ -57,6 +63,7 @@ impl<'a> InitialPoint<'a> {
                 schedule,
                 design,
                 start: clock.start,
+                swing_up: None,
             }),
             t: clock.now,
             w,
@@ -64,11 +71,22 @@ impl<'a> InitialPoint<'a> {
             force,
         })
     }
+
+    /// This point with the swing-up law `law` in the held discrete part `held` as its
+    /// controller's force.
+    pub fn with_swing_up(mut self, law: SwingUpLaw, held: Held) -> Self {
+        if let Some(c) = &mut self.controller {
+            c.swing_up = Some((law, held));
+        }
+        self
+    }
 }
 
 /// One seed vector as the rates of what the models are made of.
 struct Seed {
     parameters: ParameterDirection,
+    /// The rates of the swing-up law's parameters.
+    law: SwingUpLaw,
     w: State,
     w_ref: State,
     force: f64,
@@ -77,6 +95,7 @@ struct Seed {
 fn seed_of(info: &ModelInfo, knowns: &[u32], dv_known: &[f64]) -> Result<Seed, ModelError> {
     let mut seed = Seed {
         parameters: ParameterDirection::ZERO,
+        law: SwingUpLaw::ZERO,
         w: [0.0; 4],
         w_ref: [0.0; 4],
         force: 0.0,
@@ -95,6 +114,11 @@ fn seed_of(info: &ModelInfo, knowns: &[u32], dv_known: &[f64]) -> Result<Seed, M
             // h is the integrator's step: no value at an instant depends on it.
             "time" | "h" => {}
             _ if seed.parameters.seed(name, *dv) => {}
+            _ if seed
+                .law
+                .parameter_mut(name)
+                .map(|rate| *rate += dv)
+                .is_some() => {}
             _ => return Err(not_served(info, name)),
         }
     }
@@ -143,24 +167,28 @@ pub fn initial_directional_derivative(
             if seeded && unknowns.iter().any(|u| uses_gain(name(u))) {
                 dk = gain_schedule_tangent(plant, &c.design, c.start, &seed.parameters)?;
             }
-            let closed = closed_loop_tangent(
-                &ClosedLoopPoint {
-                    plant,
-                    schedule: c.schedule,
-                    t: point.t,
-                    w: point.w,
-                    w_ref: point.w_ref,
-                    disturbance: point.force,
-                },
-                &ClosedLoopDirection {
-                    gain: &dk,
-                    plant: seed.parameters.plant,
-                    w: seed.w,
-                    w_ref: seed.w_ref,
-                    disturbance: seed.force,
-                },
-            );
-            (Some(closed.force), closed.derivatives)
+            if let Some(swing_up) = &c.swing_up {
+                swing_up_tangent(point, c.schedule, swing_up, &seed, &dk)
+            } else {
+                let closed = closed_loop_tangent(
+                    &ClosedLoopPoint {
+                        plant,
+                        schedule: c.schedule,
+                        t: point.t,
+                        w: point.w,
+                        w_ref: point.w_ref,
+                        disturbance: point.force,
+                    },
+                    &ClosedLoopDirection {
+                        gain: &dk,
+                        plant: seed.parameters.plant,
+                        w: seed.w,
+                        w_ref: seed.w_ref,
+                        disturbance: seed.force,
+                    },
+                );
+                (Some(closed.force), closed.derivatives)
+            }
         }
     };
     for (unknown, result) in unknowns.iter().zip(out.iter_mut()) {
@@ -174,6 +202,8 @@ pub fn initial_directional_derivative(
             dk.gain_at(point.t)[i]
         } else if name == "E" {
             plant.energy_tangent(&point.w, &seed.w, &seed.parameters.plant)
+        } else if name == "E_swing" {
+            swing_energy_tangent(plant, &point.w, &seed.w, &seed.parameters.plant)
         } else {
             match (name, dforce) {
                 ("F", Some(df)) => df,
@@ -182,6 +212,35 @@ pub fn initial_directional_derivative(
         };
     }
     Ok(())
+}
+
+/// `(dF, d der(w))` of a swing-up controller's loop at `point` along `seed`, `dk` the gain's
+/// rate.
+fn swing_up_tangent(
+    point: &InitialPoint,
+    schedule: &GainSchedule,
+    (law, held): &(SwingUpLaw, Held),
+    seed: &Seed,
+    dk: &GainSchedule,
+) -> (Option<f64>, State) {
+    let plant = &point.plant;
+    let gain = schedule.gain_at(point.t);
+    let direction = SwingUpDirection {
+        plant: seed.parameters.plant,
+        gain: dk.gain_at(point.t),
+        law: seed.law,
+        w: seed.w,
+        x_ref: seed.w_ref[0],
+    };
+    let (w, x_ref) = (&point.w, point.w_ref[0]);
+    let force = law.force(plant, &gain, *held, w, x_ref);
+    let df = law.force_tangent(plant, (&gain, *held), (w, x_ref), &direction);
+    let derivatives = plant.derivatives_tangent(
+        (w, force + point.force),
+        (&seed.w, df + seed.force),
+        &seed.parameters.plant,
+    );
+    (Some(df), derivatives)
 }
 
 /// The Initialization Mode hook of a model with an LQR controller (fields `values` and `gain`,
@@ -217,3 +276,48 @@ macro_rules! controller_initial_partials {
     };
 }
 pub(crate) use controller_initial_partials;
+
+/// The Initialization Mode hook of a model with a swing-up controller (fields `values`, `gain`
+/// and `held`, the swing-up's parameter names): its LQR point (the infinite-horizon design)
+/// with the law and its held discrete part, or before the end of initialization the one a run
+/// would start with.
+macro_rules! swing_up_initial_partials {
+    (|$v:ident| $disturbance:expr) => {
+        fn initial_directional_derivative(
+            &mut self,
+            unknowns: &[u32],
+            knowns: &[u32],
+            seed: &[f64],
+            out: &mut [f64],
+            clock: &$crate::fmi2::Clock,
+        ) -> Result<(), $crate::fmi2::ModelError> {
+            use $crate::models::initial_partials::{initial_directional_derivative, InitialPoint};
+            use $crate::models::{cart_pole_of, state_of};
+            use $crate::physics::swing_up::{infinite_horizon_lqr, SwingUpLaw};
+            let $v = &self.values;
+            let law = SwingUpLaw {
+                k_energy: $v.k_energy,
+                a_max: $v.a_max,
+                k_x: $v.k_x,
+                k_x_dot: $v.k_x_dot,
+                theta_catch: $v.theta_catch,
+                theta_release: $v.theta_release,
+                force_max: $v.F_max,
+            };
+            law.validate()?;
+            let w = state_of!($v);
+            let held = self.held.unwrap_or_else(|| law.start(&w));
+            let design =
+                infinite_horizon_lqr([$v.q_x, $v.q_x_dot, $v.q_theta, $v.q_theta_dot], $v.r);
+            let point = InitialPoint::controlled(
+                &mut self.gain,
+                (cart_pole_of!($v), design),
+                (w, [$v.x_ref, 0.0, 0.0, 0.0], $disturbance),
+                clock,
+            )?
+            .with_swing_up(law, held);
+            initial_directional_derivative(&INFO, &point, (unknowns, knowns), seed, out)
+        }
+    };
+}
+pub(crate) use swing_up_initial_partials;

@@ -8,6 +8,7 @@
 
 use super::{vr, Values, INFO};
 use crate::fmi2::{Clock, EventUpdate, Model, ModelError, StepOutcome, ValueArray};
+use crate::models::initial_partials::swing_up_initial_partials;
 use crate::models::{
     cart_pole_of, completed, divergence_reason, integrate_step, position, state_of,
     state_output_partial, substep_count, value_hooks, GainCache, LargeSubstepWarning,
@@ -239,4 +240,6 @@ impl Model for InvertedPendulumSwingUp {
             _ => 0.0,
         })
     }
+
+    swing_up_initial_partials!(|v| v.F_disturbance);
 }

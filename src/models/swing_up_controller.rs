@@ -7,6 +7,7 @@
 
 use super::{vr, Values, INFO};
 use crate::fmi2::{Clock, EventUpdate, Model, ModelError, StepOutcome, ValueArray};
+use crate::models::initial_partials::swing_up_initial_partials;
 use crate::models::{cart_pole_of, state_of, value_hooks, GainCache};
 use crate::physics::swing_up::{infinite_horizon_lqr, swing_energy_gradient, Held, SwingUpLaw};
 
@@ -172,4 +173,6 @@ impl Model for SwingUpController {
             _ => 0.0, // the gains and the mode
         })
     }
+
+    swing_up_initial_partials!(|_v| 0.0);
 }

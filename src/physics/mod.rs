@@ -17,6 +17,7 @@ mod riccati_sweep_tangent;
 pub mod rk2;
 pub mod sensitivity;
 pub mod swing_up;
+pub mod swing_up_tangent;
 
 /// `[f(0), f(1), f(2), f(3)]`, always inlined (unlike `std::array::from_fn`, whose internals the
 /// optimiser does not always inline: on the Riccati sweep that cost a call per entry).
