@@ -37,6 +37,14 @@ fn operating_points(model: Model) -> [Vec<(&'static str, f64)>; 2] {
             ("theta_dot", 0.1),
             ("x_ref", 0.3),
         ],
+        // Swinging up (the balancing law is the LqrController's).
+        "SwingUpController" => &[
+            ("x", 0.1),
+            ("x_dot", -0.2),
+            ("theta", 2.5),
+            ("theta_dot", 1.0),
+            ("x_ref", 0.3),
+        ],
         _ => &[("F_disturbance", 0.5), ("x_ref", 0.3)],
     };
     [Vec::new(), all(inputs)]
@@ -76,16 +84,16 @@ fn piecewise(model: Model, point: &[(&str, f64)], known: &str) -> bool {
 
 /// The derivative at `value` of `f` (a vector function of one variable) by differences, to
 /// O(eps^4): Richardson's extrapolation `(4 D(eps / 2) - D(eps)) / 3` of central differences
-/// `D` with `eps` 1e-3 of the value (1e-3 at 0). A parameter at 0 has the rule ">= 0": there
-/// the derivative is one-sided, extrapolated from the forward differences
-/// `(f(2e) - f(e))`, `(f(e) - f(0))`: `(-f(2 eps) + 4 f(eps) - 3 f(0)) / (2 eps)`, O(eps^2),
-/// with `eps` 1e-5.
-fn richardson(value: f64, is_parameter: bool, f: impl Fn(f64) -> Vec<f64>) -> Vec<f64> {
-    if value == 0.0 && is_parameter {
-        let eps = 1e-5;
-        let (zero, one, two) = (f(0.0), f(eps), f(2.0 * eps));
+/// `D` with `eps` 1e-3 of the value (1e-3 at 0). One-sided where `side` says so (+1: a
+/// parameter at 0, whose rule is ">= 0"; -1 or +1: the side where a held discrete part stays
+/// as it is), extrapolated from the differences `f(v + 2e) - f(v + e)`, `f(v + e) - f(v)`
+/// with `e = side eps`: `(-f(v + 2 e) + 4 f(v + e) - 3 f(v)) / (2 e)`, O(eps^2), `eps` 1e-5.
+fn richardson(value: f64, side: Option<f64>, f: impl Fn(f64) -> Vec<f64>) -> Vec<f64> {
+    if let Some(side) = side {
+        let e = 1e-5 * side;
+        let (zero, one, two) = (f(value), f(value + e), f(value + 2.0 * e));
         return (0..zero.len())
-            .map(|i| (4.0 * one[i] - two[i] - 3.0 * zero[i]) / (2.0 * eps))
+            .map(|i| (4.0 * one[i] - two[i] - 3.0 * zero[i]) / (2.0 * e))
             .collect();
     }
     let eps = 1e-3 * if value == 0.0 { 1.0 } else { value.abs() };
@@ -112,10 +120,28 @@ fn is_parameter(model: Model, name: &str) -> bool {
         .any(|v| v.name == name && v.causality == "parameter")
 }
 
+/// The side of `value` on which to take differences by `known` (`None`: both). A parameter at
+/// 0 (rule ">= 0"): above. The swing-up plant at its start, hanging at rest, swings with the
+/// sign `s` of `theta_dot cos(theta)` held at +1 (`theta_dot cos(theta)` = 0 there): the
+/// initial unknowns jump with `theta_dot`'s sign, and the derivative served is that of the
+/// held branch, the side `theta_dot < 0` (where `theta_dot cos(theta) > 0`).
+fn difference_side(model: Model, point: &[(&str, f64)], known: &str, value: f64) -> Option<f64> {
+    let hanging_at_rest = model.identifier() == "InvertedPendulumSwingUp" && point.is_empty();
+    if hanging_at_rest && (known == "theta_dot" || known == "theta_dot_start") {
+        Some(-1.0)
+    } else {
+        (value == 0.0 && is_parameter(model, known)).then_some(1.0)
+    }
+}
+
 /// The largest `|partial - difference| / max(1, |partial|)` over every initial unknown and
 /// every known of its entry, at both points of `model`, in `fmu_type`; asserts the refusals.
 fn initial_agreement(model: Model, fmu_type: fmi2Type) -> f64 {
-    let entries = initial_unknowns(model);
+    // Directional derivatives are of Real variables (the swing-up's mode is an Integer).
+    let entries: Vec<_> = initial_unknowns(model)
+        .into_iter()
+        .filter(|(unknown, _)| model.variable(unknown).var_type == VarType::Real)
+        .collect();
     let unknowns: Vec<&str> = entries.iter().map(|(u, _)| u.as_str()).collect();
     let mut knowns: Vec<&str> = entries
         .iter()
@@ -151,7 +177,7 @@ fn initial_agreement(model: Model, fmu_type: fmi2Type) -> f64 {
                 let fmu = in_initialization(model, fmu_type, &point, Some((known, v)));
                 fmu.get_all(&unknowns)
             };
-            let differences = richardson(value, is_parameter(model, known), at);
+            let differences = richardson(value, difference_side(model, &point, known, value), at);
             for (i, (unknown, deps)) in entries.iter().enumerate() {
                 let difference = differences[i];
                 let error = (partials[i] - difference).abs() / partials[i].abs().max(1.0);
@@ -176,10 +202,7 @@ fn initial_agreement(model: Model, fmu_type: fmi2Type) -> f64 {
 
 #[test]
 fn initial_unknowns_by_every_known_agree_with_central_differences() {
-    // The cart-pole FMUs serve every known of their InitialUnknowns; the swing-up FMUs refuse
-    // parameter knowns in Initialization Mode (the default hook), which
-    // the_swing_up_fmus_refuse_parameter_knowns_in_initialization_mode checks.
-    for model in PENDULUM_MODELS {
+    for model in MODELS {
         for (fmu_type, interface) in [
             (fmi2CoSimulation, "Co-Simulation"),
             (fmi2ModelExchange, "Model Exchange"),
@@ -319,7 +342,7 @@ fn state_derivatives_in_co_simulation_step_mode() {
                     assert_eq!(cs.set(input, v), fmi2OK);
                     cs.get_all(&derivatives)
                 };
-                let differences = richardson(value, false, at);
+                let differences = richardson(value, None, at);
                 assert_eq!(cs.set(input, value), fmi2OK);
                 for ((name, partial), difference) in
                     derivatives.iter().zip(&partials).zip(differences)
@@ -381,24 +404,5 @@ fn me_set_time(fmu: &Fmu, t: f64) -> fmi2Status {
             .get::<SetTime>(b"fmi2SetTime\0")
             .expect("fmi2SetTime");
         set_time(fmu.c, t)
-    }
-}
-
-#[test]
-fn the_swing_up_fmus_refuse_parameter_knowns_in_initialization_mode() {
-    for model in MODELS
-        .into_iter()
-        .filter(|m| m.identifier().contains("SwingUp"))
-    {
-        for fmu_type in [fmi2CoSimulation, fmi2ModelExchange] {
-            let fmu = in_initialization(model, fmu_type, &[], None);
-            let (status, _) = fmu.partials(&["F"], "k_energy");
-            assert_eq!(status, fmi2Error, "{model:?}");
-            let errors = fmu.assert_error_logged("fmi2GetDirectionalDerivative");
-            assert!(
-                errors.iter().any(|r| r.message.contains("k_energy")),
-                "{model:?}: {errors:?}"
-            );
-        }
     }
 }

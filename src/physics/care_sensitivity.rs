@@ -55,7 +55,16 @@ pub(crate) fn constant_gain_tangent(
     let p = solve_care(&problem).map_err(LqrError::from)?;
     let dproblem = problem_tangent(plant, direction);
     let dp = care_tangent(&problem, &p, &dproblem)?;
-    Ok(gain_tangent(&problem, &dproblem, &p, &dp))
+    let mut dk = gain_tangent(&problem, &dproblem, &p, &dp);
+    // The cart position enters no equation of the plant (A's first column is 0), so the (1, 1)
+    // entry of the Riccati equation reads q_x = (P B)_1^2 / r: K_x = (P B)_1 / r = +-sqrt(q_x / r)
+    // whatever the plant and the other weights, and its derivative along them is exactly 0 (the
+    // Lyapunov solve's is 0 only up to rounding, which an InitialUnknowns entry of K_x that lists
+    // no other weight would contradict). q_x > 0 here: q_x = 0 is refused by care_tangent.
+    let k_x = (p * problem.b)[0] / problem.r;
+    dk[0] =
+        0.5 * k_x * (direction.design.q_diag[0] / design.q_diag[0] - direction.design.r / design.r);
+    Ok(dk)
 }
 
 #[cfg(test)]
