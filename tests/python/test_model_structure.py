@@ -28,7 +28,10 @@ and inputs away from zero. fmi2GetDirectionalDerivative must agree with both: a 
 only where a dependency is listed, and equal to a central difference of the FMU's own values;
 after initialization for the outputs and state derivatives (in both interfaces), in
 Initialization Mode for the initial unknowns by every known there, parameters included (the
-LQR gain's grid parameters, in which it is piecewise, must be refused).
+LQR gain's grid parameters, in which it is piecewise, must be refused). Directional derivatives
+are of Real variables only (the swing-up's `mode` is an Integer), and they hold the discrete part
+(FMI 2.0, 2.1.9: the non-Real variables are in v_rest): where the swing-up's pump sign switches
+at the point itself (hanging at rest), the difference is taken on the side where it is held.
 """
 
 from ctypes import c_double
@@ -279,13 +282,33 @@ def piecewise(md, point, known):
     return has_gain and (known == "horizon" or (known == "h_riccati" and finite_horizon))
 
 
+def real(md, names):
+    """The Real variables among `names`: those fmi2GetDirectionalDerivative is about."""
+    reals = {v.name for v in md.modelVariables if v.type == "Real"}
+    return [name for name in names if name in reals]
+
+
+def difference_side(md, point, known, value):
+    """The side of `value` on which to difference by `known` (None: both). A parameter at 0
+    (rule ">= 0"): above. The swing-up plant at its start, hanging at rest, swings with the sign
+    of theta_dot cos(theta) held at +1 (theta_dot cos(theta) = 0 there, and the start rule gives
+    +1): its initial unknowns jump with theta_dot's sign, and the derivative served is the held
+    branch's, on the side theta_dot < 0 (where theta_dot cos(theta) > 0)."""
+    moved = {"theta", "theta_dot", "theta_start", "theta_dot_start"} & set(point)
+    hanging_at_rest = md.modelName == "InvertedPendulumSwingUp" and not moved
+    if hanging_at_rest and known in ("theta_dot", "theta_dot_start"):
+        return -1
+    parameter = any(v.name == known and v.causality == "parameter" for v in md.modelVariables)
+    return 1 if value == 0 and parameter else None
+
+
 def check_initial_partials(fmu, interface, point, known, value, at, observed, where):
     """Initialization Mode: fmi2GetDirectionalDerivative of every initial unknown by `known`
     against the declared dependencies and a difference of the initial values `at(v)` with the
-    known set to v (central; one-sided of second order for a parameter at 0, whose rule is
-    ">= 0"); a piecewise known must be refused. The problems found, one line each."""
+    known set to v (central; one-sided of second order on the side difference_side gives); a
+    piecewise known must be refused. The problems found, one line each."""
     md = fmu.md
-    unknowns = [u.variable.name for u in md.initialUnknowns]
+    unknowns = real(md, [u.variable.name for u in md.initialUnknowns])
     with Probe(fmu, interface) as p:
         p.set(**point)
         p.fmu.enterInitializationMode()
@@ -296,11 +319,12 @@ def check_initial_partials(fmu, interface, point, known, value, at, observed, wh
                 call()
             return []
         partials = dict(zip(unknowns, call()))
-    parameter = any(v.name == known and v.causality == "parameter" for v in md.modelVariables)
     eps = 1e-6 * max(1.0, abs(value))
-    if value == 0 and parameter:
-        zero, one, two = at(0.0), at(eps), at(2 * eps)
-        difference = {u: (4 * one[u] - two[u] - 3 * zero[u]) / (2 * eps) for u in unknowns}
+    side = difference_side(md, point, known, value)
+    if side is not None:
+        e = side * eps
+        zero, one, two = at(value), at(value + e), at(value + 2 * e)
+        difference = {u: (4 * one[u] - two[u] - 3 * zero[u]) / (2 * e) for u in unknowns}
     else:
         plus, minus = at(value + eps), at(value - eps)
         difference = {u: (plus[u] - minus[u]) / (2 * eps) for u in unknowns}
@@ -327,7 +351,7 @@ def test_outputs_and_derivatives_depend_on_exactly_the_declared_knowns(all_fmus,
     for interface in (CS, ME):
         # fmi2GetDirectionalDerivative's unknowns: the outputs and the state derivatives, in
         # Co-Simulation step mode too.
-        with_partials = unknowns
+        with_partials = real(md, unknowns)
         for n, point in enumerate(OPERATING_POINTS.get(model, [{}])):
             where = f"{interface}, point {n}"
             with Probe(fmu, interface) as p:
