@@ -90,7 +90,7 @@ impl SwingUpLaw {
         );
         let (k_x, k_x_dot) = (rate(self.k_x, d.law.k_x), rate(self.k_x_dot, d.law.k_x_dot));
         let ml = p.m * p.l;
-        let (sin, cos) = theta.sin_cos();
+        let (sin, cos) = Dual::sin_cos(theta);
         let energy = swing_energy_dual(&p, theta, theta_dot);
         let pump = clamp(k_energy * energy * sign, a_max);
         let a = pump - k_x * (x - x_ref) - k_x_dot * x_dot;
@@ -138,7 +138,7 @@ impl DualParameters {
 }
 
 fn swing_energy_dual(p: &DualParameters, theta: Dual, theta_dot: Dual) -> Dual {
-    let (_, cos) = theta.sin_cos();
+    let (_, cos) = Dual::sin_cos(theta);
     p.j * theta_dot * theta_dot * 0.5 + p.m * p.g * p.l * (cos - Dual::constant(1.0))
 }
 
