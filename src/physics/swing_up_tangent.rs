@@ -181,7 +181,7 @@ mod tests {
 
     /// Every rate at once (a direction over every parameter, state, gain and reference), against
     /// a central difference of the law's force and energy along it, in both modes and with the
-    /// saturation and the clamp active. Measured: below 1e-8 relative.
+    /// saturation and the clamp active. Measured: 1.7e-9 relative at most (tolerance 1e-7).
     #[test]
     fn the_tangent_matches_central_differences_along_every_direction() {
         let swinging = |sign| Held {
