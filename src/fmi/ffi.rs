@@ -35,6 +35,7 @@ pub fn install_panic_hook() {
 }
 
 /// Runs `body` with panics caught; `None` if it panicked (the message is in LAST_PANIC).
+#[inline(always)]
 pub fn guarded<R>(body: impl FnOnce() -> R) -> Option<R> {
     let outer = INSIDE_FMU.with(|f| f.replace(true));
     let result = catch_unwind(AssertUnwindSafe(body)).ok();
@@ -60,8 +61,12 @@ pub unsafe fn instance<'a>(c: *mut c_void) -> Option<&'a mut Instance> {
 /// Calls `body` on the instance behind `c` with panics caught; an instance of the other
 /// standard is refused (each has its own state machine).
 ///
+/// Inlined into every export, with the rare answers (wrong standard, a caught panic) out of
+/// line, so that a call costs its checks and nothing more (BENCHMARKS.md, row 2).
+///
 /// # Safety
 /// `c` must be NULL or a live instance of ours (the FMI contract).
+#[inline(always)]
 pub unsafe fn with_instance(
     standard: Standard,
     c: *mut c_void,
@@ -73,27 +78,38 @@ pub unsafe fn with_instance(
         return ERROR;
     };
     if instance.standard() != standard {
-        let why = format!(
-            "an {} function called with an instance created by {}'s instantiate function",
-            standard.name(),
-            instance.standard().name()
-        );
-        return instance.fail(function, &why);
+        return other_standard(instance, standard, function);
     }
     let raw: *mut Instance = instance;
     instance.trace(|| format!("{function} called"));
     match guarded(|| body(instance)) {
         Some(status) => status,
-        None => {
-            // SAFETY: `raw` is the live instance borrowed by `body`, which has ended.
-            let instance = unsafe { &mut *raw };
-            let message = LAST_PANIC.with(|p| std::mem::take(&mut *p.borrow_mut()));
-            instance.fail(
-                function,
-                &format!("internal error (please report): {message}"),
-            )
-        }
+        // SAFETY: `raw` is the live instance borrowed by `body`, which has ended.
+        None => caught_panic(unsafe { &mut *raw }, function),
     }
+}
+
+/// The answer to a function of one standard called with an instance of the other.
+#[cold]
+#[inline(never)]
+fn other_standard(instance: &mut Instance, standard: Standard, function: &str) -> Status {
+    let why = format!(
+        "an {} function called with an instance created by {}'s instantiate function",
+        standard.name(),
+        instance.standard().name()
+    );
+    instance.fail(function, &why)
+}
+
+/// The answer to a call whose body panicked: the panic's message, through the logger.
+#[cold]
+#[inline(never)]
+fn caught_panic(instance: &mut Instance, function: &str) -> Status {
+    let message = LAST_PANIC.with(|p| std::mem::take(&mut *p.borrow_mut()));
+    instance.fail(
+        function,
+        &format!("internal error (please report): {message}"),
+    )
 }
 
 /// `fmi2FreeInstance` and `fmi3FreeInstance`: NULL and foreign pointers are ignored.

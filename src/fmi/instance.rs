@@ -176,6 +176,20 @@ enum Advance {
     },
 }
 
+/// The refusal of a function of the other interface.
+#[cold]
+#[inline(never)]
+fn wrong_interface(function: &str, interface: Interface) -> Refusal {
+    let (wanted, have) = match interface {
+        Interface::CoSimulation => ("Co-Simulation", "Model Exchange"),
+        Interface::ModelExchange => ("Model Exchange", "Co-Simulation"),
+    };
+    Refusal::new(
+        function,
+        format!("a {wanted} function, but this instance was instantiated for {have}"),
+    )
+}
+
 /// Tolerance for comparing times given by a master with our own: masters accumulate rounding
 /// (3 x 0.1 != 0.3), so a relative 1e-9 of the time scale is accepted as equal.
 pub fn time_tolerance(scale: f64) -> f64 {
@@ -371,10 +385,6 @@ impl Instance {
         self.state
     }
 
-    pub fn early_return_allowed(&self) -> bool {
-        self.early_return_allowed
-    }
-
     /// Sets what `fmi3InstantiateCoSimulation` was told (an argument of the instantiation, so
     /// fmi3Reset keeps it).
     pub fn set_early_return_allowed(&mut self, allowed: bool) {
@@ -448,10 +458,19 @@ impl Instance {
     }
 
     /// Logs a call trace under `logCalls`, formatting only when that category is on.
+    #[inline(always)]
     pub fn trace(&self, message: impl FnOnce() -> String) {
         if self.logger.calls_enabled() {
-            self.logger.log_in(CATEGORY_CALLS, OK, &message());
+            self.trace_now(message);
         }
+    }
+
+    /// The message of [`Instance::trace`], once the category is known to be on (out of line:
+    /// the common call has the category off).
+    #[cold]
+    #[inline(never)]
+    fn trace_now(&self, message: impl FnOnce() -> String) {
+        self.logger.log_in(CATEGORY_CALLS, OK, &message());
     }
 
     /// `M (vr 0) = 0.5, m (vr 1) = 0.2`: the call trace's variables, each named beside its
@@ -485,6 +504,7 @@ impl Instance {
 
     /// Runs `body`, whose every check may refuse the call with `?`; a refusal is logged and
     /// answered by [`Instance::refuse`], anything else is the body's status.
+    #[inline(always)]
     fn answering(&mut self, body: impl FnOnce(&mut Self) -> Result<Status, Refusal>) -> Status {
         match body(self) {
             Ok(status) => status,
@@ -493,15 +513,22 @@ impl Instance {
     }
 
     /// Checks that `function` may be called in the current state.
+    #[inline]
     pub fn check_state(&self, function: &str, allowed: u8) -> Result<(), Refusal> {
         if allowed & self.state.bit() != 0 {
             Ok(())
         } else {
-            Err(Refusal::new(
-                function,
-                format!("not allowed in state {}", self.state.name_in(self.standard)),
-            ))
+            Err(self.not_allowed_in_state(function))
         }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn not_allowed_in_state(&self, function: &str) -> Refusal {
+        Refusal::new(
+            function,
+            format!("not allowed in state {}", self.state.name_in(self.standard)),
+        )
     }
 
     pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Status {
@@ -961,23 +988,25 @@ impl Instance {
         })
     }
 
+    #[inline]
     pub fn do_step(&mut self, current_communication_point: f64, step: f64) -> Status {
-        self.answering(|i| {
-            let f = i.name(function::DO_STEP);
-            match i.advance(f, current_communication_point, step)? {
-                Advance::Completed(status) => Ok(status),
-                Advance::Diverged {
-                    last_successful_time,
-                    reason,
-                } => {
-                    i.logger.log(
-                        DISCARD,
-                        &format!("{f}: {reason}; the outputs hold the last finite state, at t = {}; the simulation cannot continue", Number(last_successful_time)),
-                    );
-                    Ok(DISCARD)
-                }
+        // A match rather than `answering`, as in do_step_fmi3: the two standards' steps cost
+        // the same, and fmi3DoStep more only by its output arguments (BENCHMARKS.md, row 2).
+        let f = self.name(function::DO_STEP);
+        match self.advance(f, current_communication_point, step) {
+            Ok(Advance::Completed(status)) => status,
+            Ok(Advance::Diverged {
+                last_successful_time,
+                reason,
+            }) => {
+                self.logger.log(
+                    DISCARD,
+                    &format!("{f}: {reason}; the outputs hold the last finite state, at t = {}; the simulation cannot continue", Number(last_successful_time)),
+                );
+                DISCARD
             }
-        })
+            Err(refusal) => self.refuse(refusal),
+        }
     }
 
     /// `fmi3DoStep`: the step of [`Instance::do_step`], answered with FMI 3.0's output arguments.
@@ -1007,21 +1036,18 @@ impl Instance {
     ///   the divergence is the model's own end (its state left the finite numbers), the request
     ///   to stop that terminateSimulation expresses, not a failure of the call (which would leave
     ///   the outputs undefined), so it is answered as that request.
-    pub fn do_step_fmi3(
-        &mut self,
-        current_communication_point: f64,
-        step: f64,
-        early_return_allowed: bool,
-    ) -> StepReport {
-        // Written without `answering` and a captured report: the common case (a completed
-        // step) then costs no more than fmi2DoStep's (BENCHMARKS.md, row 2, instructions).
+    #[inline]
+    pub fn do_step_fmi3(&mut self, current_communication_point: f64, step: f64) -> StepReport {
+        // Written without `answering` and a captured report, and reading earlyReturnAllowed only
+        // on divergence: the common case (a completed step) then costs fmi2DoStep's work and the
+        // output arguments' stores (BENCHMARKS.md, row 2, instructions).
         let f = self.name(function::DO_STEP);
-        let (status, terminate_simulation) = match self.advance(
+        let (status, terminate_simulation, early_return) = match self.advance(
             f,
             current_communication_point,
             step,
         ) {
-            Ok(Advance::Completed(status)) => (status, false),
+            Ok(Advance::Completed(status)) => (status, false, false),
             Ok(Advance::Diverged {
                 last_successful_time,
                 reason,
@@ -1030,14 +1056,14 @@ impl Instance {
                         WARNING,
                         &format!("{f}: {reason}; the outputs hold the last finite state, at t = {}; the simulation cannot continue (terminateSimulation = true, lastSuccessfulTime = {})", Number(last_successful_time), Number(last_successful_time)),
                     );
-                (WARNING, true)
+                (WARNING, true, self.early_return_allowed)
             }
-            Err(refusal) => (self.refuse(refusal), false),
+            Err(refusal) => (self.refuse(refusal), false, false),
         };
         StepReport {
             status,
             terminate_simulation,
-            early_return: terminate_simulation && early_return_allowed,
+            early_return,
             last_successful_time: self.time,
         }
     }
@@ -1124,18 +1150,13 @@ impl Instance {
     }
 
     /// Checks that `function` belongs to the interface this instance was instantiated for.
+    #[inline]
     pub fn check_interface(&mut self, function: &str, interface: Interface) -> Result<(), Refusal> {
         if self.interface == interface {
-            return Ok(());
+            Ok(())
+        } else {
+            Err(wrong_interface(function, interface))
         }
-        let (wanted, have) = match interface {
-            Interface::CoSimulation => ("Co-Simulation", "Model Exchange"),
-            Interface::ModelExchange => ("Model Exchange", "Co-Simulation"),
-        };
-        Err(Refusal::new(
-            function,
-            format!("a {wanted} function, but this instance was instantiated for {have}"),
-        ))
     }
 
     /// The common checks of the Model Exchange functions: interface, then state.

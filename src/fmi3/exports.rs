@@ -1268,11 +1268,7 @@ pub unsafe extern "C" fn fmi3DoStep(
                 Number(communicationStepSize)
             )
         });
-        let report = i.do_step_fmi3(
-            currentCommunicationPoint,
-            communicationStepSize,
-            i.early_return_allowed(),
-        );
+        let report = i.do_step_fmi3(currentCommunicationPoint, communicationStepSize);
         // SAFETY: each checked non-NULL above; pointers to one value each.
         unsafe {
             put(eventHandlingNeeded, fmi3False);
