@@ -1268,13 +1268,22 @@ pub unsafe extern "C" fn fmi3DoStep(
                 Number(communicationStepSize)
             )
         });
-        let report = i.do_step_fmi3(currentCommunicationPoint, communicationStepSize);
+        // The flags are written before the step and rewritten only when it ends the simulation:
+        // the common step then stores one value after the call (BENCHMARKS.md, row 2).
         // SAFETY: each checked non-NULL above; pointers to one value each.
         unsafe {
-            put(eventHandlingNeeded, fmi3False);
-            put(terminateSimulation, flag(report.terminate_simulation));
-            put(earlyReturn, flag(report.early_return));
-            put(lastSuccessfulTime, report.last_successful_time);
+            *eventHandlingNeeded = fmi3False;
+            *terminateSimulation = fmi3False;
+            *earlyReturn = fmi3False;
+        }
+        let report = i.do_step_fmi3(currentCommunicationPoint, communicationStepSize);
+        // SAFETY: as above.
+        unsafe {
+            *lastSuccessfulTime = report.last_successful_time;
+            if report.terminate_simulation {
+                *terminateSimulation = fmi3True;
+                *earlyReturn = flag(report.early_return);
+            }
         }
         report.status
     })
