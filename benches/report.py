@@ -77,22 +77,36 @@ def row9_lines(values):
 
 def row2_fmi3_lines(row2):
     """Row 2 for FMI 3.0 (benches/step.rs): the same binary, model and run; time paired,
-    instructions by callgrind."""
-    instructions = {k: float(row2[f"instructions_{k}"]) for k in
-                    ("fmi2DoStep", "fmi3DoStep", "fmi2GetReal_4", "fmi3GetFloat64_4")}
+    instructions by callgrind, each export's own code (with what is inlined into it) apart from
+    what it calls."""
+    keys = ("fmi2DoStep", "fmi3DoStep", "fmi2GetReal_4", "fmi3GetFloat64_4")
+    instructions = {k: float(row2[f"instructions_{k}"]) for k in keys}
+    own = {k: float(row2[f"own_instructions_{k}"]) for k in keys}
+    called = {k: instructions[k] - own[k] for k in keys}
+
+    def callees(a, b):
+        if abs(called[a] - called[b]) < 0.5:
+            return f"what they call the same ({called[a]:.0f})"
+        return f"what they call {called[b]:.0f} vs {called[a]:.0f}"
+
     step_ratio = instructions["fmi3DoStep"] / instructions["fmi2DoStep"]
     get_ratio = instructions["fmi3GetFloat64_4"] / instructions["fmi2GetReal_4"]
     return [
         ("2. fmi3DoStep beside fmi2DoStep, H = h = 1 ms (ns/call; instructions/call, callgrind)",
-         f"{t(float(row2['fmi3_paired_ns_per_step']))}; {instructions['fmi3DoStep']:.0f} instructions",
+         f"{t(float(row2['fmi3_paired_ns_per_step']))}; {instructions['fmi3DoStep']:.0f} "
+         f"instructions, own code {own['fmi3DoStep']:.0f}",
          f"fmi2DoStep: {t(float(row2['fmi2_paired_ns_per_step']))}; "
-         f"{instructions['fmi2DoStep']:.0f} instructions",
-         f"{float(row2['fmi3_over_fmi2_paired_ratio']):.2f}x paired; {step_ratio:.3f}x instructions",
+         f"{instructions['fmi2DoStep']:.0f} instructions, own code {own['fmi2DoStep']:.0f}",
+         f"{float(row2['fmi3_over_fmi2_paired_ratio']):.2f}x paired; {step_ratio:.3f}x "
+         f"instructions; {callees('fmi2DoStep', 'fmi3DoStep')}",
          "<= 1x fmi2DoStep (instructions)", yes(step_ratio <= 1.0)),
         ("2. fmi3GetFloat64 beside fmi2GetReal, the 4 states in one call (instructions/call)",
-         f"{instructions['fmi3GetFloat64_4']:.0f} instructions",
-         f"fmi2GetReal: {instructions['fmi2GetReal_4']:.0f} instructions",
-         f"{get_ratio:.3f}x instructions", "(no target)", "—"),
+         f"{instructions['fmi3GetFloat64_4']:.0f} instructions, own code "
+         f"{own['fmi3GetFloat64_4']:.0f}",
+         f"fmi2GetReal: {instructions['fmi2GetReal_4']:.0f} instructions, own code "
+         f"{own['fmi2GetReal_4']:.0f}",
+         f"{get_ratio:.3f}x instructions; {callees('fmi2GetReal_4', 'fmi3GetFloat64_4')}",
+         "(no target)", "—"),
     ]
 
 

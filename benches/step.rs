@@ -379,10 +379,11 @@ fn callgrind_child() {
     );
 }
 
-/// Instructions executed inside `function` (inclusive, everything it calls) per call, from one
-/// run of [`callgrind_child`] under `valgrind --tool=callgrind --toggle-collect=function`:
-/// collection is on only while `function` runs, so the file's total is its inclusive count.
-fn instructions_per_call(function: &str) -> f64 {
+/// Instructions per call executed inside `function`, from one run of [`callgrind_child`] under
+/// `valgrind --tool=callgrind --toggle-collect=function` (collection is on only while `function`
+/// runs, so the file's total is its inclusive count): everything it calls, and its own code
+/// alone (the export with what is inlined into it, from `callgrind_annotate`).
+fn instructions_per_call(function: &str) -> (f64, f64) {
     let out = support::target_dir()
         .join("bench-results")
         .join(format!("callgrind.{function}.out"));
@@ -408,11 +409,36 @@ fn instructions_per_call(function: &str) -> f64 {
         })
         .and_then(|v| v.trim().parse().ok())
         .unwrap_or_else(|| panic!("no totals in {}", out.display()));
-    total as f64 / BATCH as f64
+    let own = own_instructions(&out, function);
+    (total as f64 / BATCH as f64, own as f64 / BATCH as f64)
+}
+
+/// The instructions of `function`'s own code in a callgrind file: its line of
+/// `callgrind_annotate --inclusive=no` (`  12,000 (1.30%)  ???:fmi2DoStep [.../lib...so]`).
+fn own_instructions(file: &std::path::Path, function: &str) -> u64 {
+    let annotate = std::process::Command::new("callgrind_annotate")
+        .args(["--inclusive=no", "--threshold=100"])
+        .arg(file)
+        .output()
+        .unwrap_or_else(|e| panic!("running callgrind_annotate (valgrind's): {e}"));
+    assert!(annotate.status.success(), "callgrind_annotate failed");
+    let listing = String::from_utf8_lossy(&annotate.stdout);
+    let marker = format!(":{function} [");
+    listing
+        .lines()
+        .find(|l| l.contains(&marker))
+        .and_then(|l| l.split_whitespace().next())
+        .and_then(|n| n.replace(',', "").parse().ok())
+        .unwrap_or_else(|| {
+            panic!(
+                "no line for {function} in callgrind_annotate of {}",
+                file.display()
+            )
+        })
 }
 
 /// Row 2 for FMI 3.0, counted: instructions per `fmi2DoStep` / `fmi3DoStep` and per read of the
-/// 4 states (`fmi2GetReal` / `fmi3GetFloat64`).
+/// 4 states (`fmi2GetReal` / `fmi3GetFloat64`), inclusive and of the export's own code.
 fn row2_fmi3_instructions(_c: &mut Criterion<CpuTime>) {
     for (key, function) in [
         ("fmi2DoStep", "fmi2DoStep"),
@@ -420,8 +446,17 @@ fn row2_fmi3_instructions(_c: &mut Criterion<CpuTime>) {
         ("fmi2GetReal_4", "fmi2GetReal"),
         ("fmi3GetFloat64_4", "fmi3GetFloat64"),
     ] {
-        let n = instructions_per_call(function);
-        record("row2", &format!("instructions_{key}"), format!("{n:.1}"));
+        let (inclusive, own) = instructions_per_call(function);
+        record(
+            "row2",
+            &format!("instructions_{key}"),
+            format!("{inclusive:.1}"),
+        );
+        record(
+            "row2",
+            &format!("own_instructions_{key}"),
+            format!("{own:.1}"),
+        );
     }
 }
 

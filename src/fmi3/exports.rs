@@ -58,13 +58,18 @@ fn flag(b: bool) -> fmi3Boolean {
 }
 
 /// Refuses `nValues` other than `nValueReferences`: every variable of this FMU is a scalar.
+#[inline]
 fn check_n_values(i: &mut Instance, f: &str, n_refs: usize, n_values: usize) -> Option<fmi3Status> {
-    (n_refs != n_values).then(|| {
-        i.fail(
-            f,
-            &format!("nValues = {n_values}, but nValueReferences = {n_refs}: every variable of this FMU is a scalar (no arrays)"),
-        )
-    })
+    (n_refs != n_values).then(|| n_values_refused(i, f, n_refs, n_values))
+}
+
+#[cold]
+#[inline(never)]
+fn n_values_refused(i: &mut Instance, f: &str, n_refs: usize, n_values: usize) -> fmi3Status {
+    i.fail(
+        f,
+        &format!("nValues = {n_values}, but nValueReferences = {n_refs}: every variable of this FMU is a scalar (no arrays)"),
+    )
 }
 
 #[no_mangle]
