@@ -660,25 +660,32 @@ impl Instance {
         })
     }
 
+    #[inline]
     fn variable(&mut self, function: &str, vr: u32) -> Result<&'static VariableInfo, Refusal> {
         match self.info.variable(vr) {
             Some(v) => Ok(v),
-            None => Err(Refusal::new(
-                function,
-                format!(
-                    "unknown value reference {vr} (model {} has {}references 0 to {})",
-                    self.info.model_identifier,
-                    if self.info.has_kind(VariableKind::Integer)
-                        || self.info.has_kind(VariableKind::Boolean)
-                    {
-                        String::new()
-                    } else {
-                        format!("{} ", self.type_name(VariableKind::Real))
-                    },
-                    self.info.variables.len().saturating_sub(1)
-                ),
-            )),
+            None => Err(self.unknown_reference(function, vr)),
         }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn unknown_reference(&self, function: &str, vr: u32) -> Refusal {
+        Refusal::new(
+            function,
+            format!(
+                "unknown value reference {vr} (model {} has {}references 0 to {})",
+                self.info.model_identifier,
+                if self.info.has_kind(VariableKind::Integer)
+                    || self.info.has_kind(VariableKind::Boolean)
+                {
+                    String::new()
+                } else {
+                    format!("{} ", self.type_name(VariableKind::Real))
+                },
+                self.info.variables.len().saturating_sub(1)
+            ),
+        )
     }
 
     pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Status {
@@ -729,6 +736,7 @@ impl Instance {
     }
 
     /// The variable `vr`, refused unless it is of `kind` (each type has its own functions).
+    #[inline]
     fn variable_of(
         &mut self,
         function: &str,
@@ -737,9 +745,16 @@ impl Instance {
     ) -> Result<&'static VariableInfo, Refusal> {
         let variable = self.variable(function, vr)?;
         if variable.kind == kind {
-            return Ok(variable);
+            Ok(variable)
+        } else {
+            Err(self.wrong_kind(function, variable))
         }
-        Err(Refusal::new(
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn wrong_kind(&self, function: &str, variable: &VariableInfo) -> Refusal {
+        Refusal::new(
             function,
             format!(
                 "{} is a {} variable: use {prefix}Get{}/{prefix}Set{}",
@@ -749,7 +764,7 @@ impl Instance {
                 self.type_name(variable.kind),
                 prefix = self.prefix(),
             ),
-        ))
+        )
     }
 
     /// Refuses setting `vr` now unless it is a settable variable of `kind`.
