@@ -58,13 +58,18 @@ fn flag(b: bool) -> fmi3Boolean {
 }
 
 /// Refuses `nValues` other than `nValueReferences`: every variable of this FMU is a scalar.
+#[inline]
 fn check_n_values(i: &mut Instance, f: &str, n_refs: usize, n_values: usize) -> Option<fmi3Status> {
-    (n_refs != n_values).then(|| {
-        i.fail(
-            f,
-            &format!("nValues = {n_values}, but nValueReferences = {n_refs}: every variable of this FMU is a scalar (no arrays)"),
-        )
-    })
+    (n_refs != n_values).then(|| n_values_refused(i, f, n_refs, n_values))
+}
+
+#[cold]
+#[inline(never)]
+fn n_values_refused(i: &mut Instance, f: &str, n_refs: usize, n_values: usize) -> fmi3Status {
+    i.fail(
+        f,
+        &format!("nValues = {n_values}, but nValueReferences = {n_refs}: every variable of this FMU is a scalar (no arrays)"),
+    )
 }
 
 #[no_mangle]
@@ -1268,17 +1273,22 @@ pub unsafe extern "C" fn fmi3DoStep(
                 Number(communicationStepSize)
             )
         });
-        let report = i.do_step_fmi3(
-            currentCommunicationPoint,
-            communicationStepSize,
-            i.early_return_allowed(),
-        );
+        // The flags are written before the step and rewritten only when it ends the simulation:
+        // the common step then stores one value after the call (BENCHMARKS.md, row 2).
         // SAFETY: each checked non-NULL above; pointers to one value each.
         unsafe {
-            put(eventHandlingNeeded, fmi3False);
-            put(terminateSimulation, flag(report.terminate_simulation));
-            put(earlyReturn, flag(report.early_return));
-            put(lastSuccessfulTime, report.last_successful_time);
+            *eventHandlingNeeded = fmi3False;
+            *terminateSimulation = fmi3False;
+            *earlyReturn = fmi3False;
+        }
+        let report = i.do_step_fmi3(currentCommunicationPoint, communicationStepSize);
+        // SAFETY: as above.
+        unsafe {
+            *lastSuccessfulTime = report.last_successful_time;
+            if report.terminate_simulation {
+                *terminateSimulation = fmi3True;
+                *earlyReturn = flag(report.early_return);
+            }
         }
         report.status
     })
