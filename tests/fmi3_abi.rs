@@ -371,13 +371,14 @@ fn directional_and_adjoint_derivatives_match_differences() {
     fmu.init(0.0, None);
     // SAFETY: a live instance, arrays of the lengths passed throughout.
     unsafe {
-        assert_eq!((fmu.api.fmi3EnterContinuousTimeMode)(fmu.c), fmi3OK);
+        // In Event Mode: Continuous-Time Mode does not allow it (2.3).
         let mut count = 0;
         assert_eq!(
             (fmu.api.fmi3GetNumberOfContinuousStates)(fmu.c, &mut count),
             fmi3OK
         );
         assert_eq!(count, n);
+        assert_eq!((fmu.api.fmi3EnterContinuousTimeMode)(fmu.c), fmi3OK);
         let x0 = [0.1, -0.2, 0.3, 0.05];
         assert_eq!(
             (fmu.api.fmi3SetContinuousStates)(fmu.c, x0.as_ptr(), n),
@@ -574,16 +575,14 @@ fn model_exchange_events_switch_the_swing_up_mode() {
         assert_eq!(status, fmi3OK);
         m[0]
     };
+    let mut n = 0;
+    // SAFETY: a live instance in Event Mode (Continuous-Time Mode does not allow the call, 2.3).
+    let status = unsafe { (fmu.api.fmi3GetNumberOfEventIndicators)(fmu.c, &mut n) };
+    assert_eq!((status, n), (fmi3OK, 3));
     let indicators = || {
-        let mut n = 0;
         let mut z = [f64::NAN; 3];
         // SAFETY: a live instance; three values, as many as it counts.
         unsafe {
-            assert_eq!(
-                (fmu.api.fmi3GetNumberOfEventIndicators)(fmu.c, &mut n),
-                fmi3OK
-            );
-            assert_eq!(n, 3);
             assert_eq!(
                 (fmu.api.fmi3GetEventIndicators)(fmu.c, z.as_mut_ptr(), 3),
                 fmi3OK

@@ -190,6 +190,17 @@ fn table() -> Vec<(&'static str, Call, &'static [S])> {
             &[],
         ),
         ("fmi3GetClock", get_clock, &[]),
+        // Model Exchange only: "Not allowed in Co-Simulation and Scheduled Execution" (2.3).
+        (
+            "fmi3GetNumberOfContinuousStates",
+            number_of_continuous_states,
+            &[],
+        ),
+        (
+            "fmi3GetNumberOfEventIndicators",
+            number_of_event_indicators,
+            &[],
+        ),
     ]
 }
 
@@ -310,6 +321,11 @@ fn number_of_continuous_states(f: &Fmu3, _: f64) -> fmi3Status {
     // SAFETY: see above.
     unsafe { (f.api.fmi3GetNumberOfContinuousStates)(f.c, &mut n) }
 }
+fn number_of_event_indicators(f: &Fmu3, _: f64) -> fmi3Status {
+    let mut n = 0;
+    // SAFETY: see above.
+    unsafe { (f.api.fmi3GetNumberOfEventIndicators)(f.c, &mut n) }
+}
 
 fn me_table() -> Vec<(&'static str, Call, &'static [M])> {
     const READ: &[M] = &[
@@ -358,10 +374,17 @@ fn me_table() -> Vec<(&'static str, Call, &'static [M])> {
         ("fmi3GetNominalsOfContinuousStates", nominals, READ),
         ("fmi3GetEventIndicators", event_indicators, READ),
         ("fmi3GetContinuousStates", continuous_states, READ),
+        // Instantiated and Event Mode only (2.3: "State: Instantiated" defines them, Event
+        // Mode's list has them; no other state's list does).
         (
             "fmi3GetNumberOfContinuousStates",
             number_of_continuous_states,
-            ME_ALL,
+            &[MeInstantiated, EventMode],
+        ),
+        (
+            "fmi3GetNumberOfEventIndicators",
+            number_of_event_indicators,
+            &[MeInstantiated, EventMode],
         ),
         ("fmi3Terminate", terminate, &[EventMode, ContinuousTimeMode]),
         (

@@ -155,6 +155,14 @@ pub mod allowed {
         | ContinuousTimeMode.bit()
         | Terminated.bit()
         | Error.bit();
+    /// `fmi3GetNumberOfContinuousStates` and `fmi3GetNumberOfEventIndicators` (FMI 3.0 only) are
+    /// allowed calls of two states: Instantiated, where 2.3 ("State: Instantiated") defines them,
+    /// and Event Mode, whose list has them ("Not allowed in Co-Simulation and Scheduled
+    /// Execution"). No other state lists them: not Initialization Mode, Continuous-Time Mode or
+    /// Terminated (so not after an error either, which leads to Terminated). The numbers are in
+    /// modelDescription.xml, "alleviating the need to call this function" (2.3): fmpy 0.3.32's
+    /// simulate_fmu never calls them.
+    pub const COUNT: u8 = Instantiated.bit() | EventMode.bit();
 }
 
 /// What `fmi3DoStep` answers: its status and output arguments (`eventHandlingNeeded` is always
@@ -381,9 +389,9 @@ impl Instance {
         self.early_return_allowed = allowed;
     }
 
-    /// `fmi3GetNumberOfEventIndicators` and `fmi3GetNumberOfContinuousStates` (any state).
+    /// `fmi3GetNumberOfEventIndicators` and `fmi3GetNumberOfContinuousStates`.
     pub fn count(&mut self, function: &str, what: Count) -> Result<usize, Status> {
-        match self.check_model_exchange(function, allowed::ANY) {
+        match self.check_model_exchange(function, allowed::COUNT) {
             Ok(()) => Ok(match what {
                 Count::EventIndicators => self.info.event_indicators,
                 Count::ContinuousStates => self.info.continuous_states.len(),
