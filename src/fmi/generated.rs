@@ -144,7 +144,7 @@ macro_rules! value_type {
     };
 }
 
-/// A start value as [`crate::fmi2::VariableInfo::start`] has it: a number, or `None` (a String's,
+/// A start value as [`crate::fmi::VariableInfo::start`] has it: a number, or `None` (a String's,
 /// or none).
 macro_rules! start_number {
     ($kind:ident []) => {
@@ -191,7 +191,7 @@ macro_rules! initial {
         None
     };
     ([$initial:ident]) => {
-        Some($crate::fmi2::Initial::$initial)
+        Some($crate::fmi::Initial::$initial)
     };
 }
 
@@ -259,8 +259,8 @@ macro_rules! model_module {
         $(#[$doc])*
         pub mod $module {
             #![allow(non_snake_case, non_upper_case_globals, dead_code, clippy::approx_constant)]
-            use $crate::fmi2::generated::Stored;
-            use $crate::fmi2::variables::{Causality, ModelInfo, VariableInfo, VariableKind, Variability};
+            use $crate::fmi::generated::Stored;
+            use $crate::fmi::variables::{Causality, ModelInfo, VariableInfo, VariableKind, Variability};
 
             pub const MODEL_IDENTIFIER: &str = $identifier;
             pub const GUID: &str = $guid;
@@ -272,7 +272,7 @@ macro_rules! model_module {
             pub const DEFAULT_STOP_TIME: f64 = $stop_time;
             pub const DEFAULT_STEP_SIZE: f64 = $step_size;
             /// `DefaultExperiment`'s `tolerance` (for a variable-step importer, Model Exchange).
-            pub const DEFAULT_TOLERANCE: Option<f64> = $crate::fmi2::generated::optional!([$($tolerance)?]);
+            pub const DEFAULT_TOLERANCE: Option<f64> = $crate::fmi::generated::optional!([$($tolerance)?]);
             pub const LOG_CATEGORIES: &[&str] = &[$($category),*];
             pub const MODEL_EXCHANGE: bool = $model_exchange;
             /// Value references of the continuous states, in the order of their derivatives.
@@ -298,12 +298,12 @@ macro_rules! model_module {
                     value_reference: $vr,
                     causality: Causality::$causality,
                     variability: Variability::$variability,
-                    initial: $crate::fmi2::generated::initial!([$($initial)?]),
-                    start: $crate::fmi2::generated::start_number!($kind [$($start)?]),
+                    initial: $crate::fmi::generated::initial!([$($initial)?]),
+                    start: $crate::fmi::generated::start_number!($kind [$($start)?]),
                     unit: $unit,
                     description: $description,
-                    min: $crate::fmi2::generated::optional!([$($min)?]),
-                    max: $crate::fmi2::generated::optional!([$($max)?]),
+                    min: $crate::fmi::generated::optional!([$($min)?]),
+                    max: $crate::fmi::generated::optional!([$($max)?]),
                     exclusive_min: $exclusive_min,
                 },)*
                 VariableInfo {
@@ -346,13 +346,13 @@ macro_rules! model_module {
             /// calculated variables, which the model computes before they are read).
             #[derive(Clone, Debug, PartialEq)]
             pub struct Values {
-                $(#[doc = $description] pub $ident: $crate::fmi2::generated::value_type!($kind),)*
+                $(#[doc = $description] pub $ident: $crate::fmi::generated::value_type!($kind),)*
             }
 
             impl Default for Values {
                 fn default() -> Self {
                     Self {
-                        $($ident: $crate::fmi2::generated::start_value!($kind [$($start)?]),)*
+                        $($ident: $crate::fmi::generated::start_value!($kind [$($start)?]),)*
                     }
                 }
             }
@@ -373,13 +373,13 @@ macro_rules! model_module {
                 /// The value of Real variable `vr`, or `None` for any other reference (and for the
                 /// independent variable, which is not stored here).
                 pub fn get(&self, vr: u32) -> Option<f64> {
-                    $crate::fmi2::generated::on_stored!(self, vr, [$($ident),*], &s => s.real(), None)
+                    $crate::fmi::generated::on_stored!(self, vr, [$($ident),*], &s => s.real(), None)
                 }
 
                 /// Sets Real variable `vr`; `false` for any other reference (and for the
                 /// independent variable).
                 pub fn set(&mut self, vr: u32, value: f64) -> bool {
-                    $crate::fmi2::generated::on_stored!(self, vr, [$($ident),*], &mut s => s.set_real(value), false)
+                    $crate::fmi::generated::on_stored!(self, vr, [$($ident),*], &mut s => s.set_real(value), false)
                 }
 
                 /// The numbers of an FMU state, in value-reference order (an Integer as its exact
@@ -401,7 +401,7 @@ macro_rules! model_module {
                 }
             }
 
-            impl $crate::fmi2::ValueArray for Values {
+            impl $crate::fmi::ValueArray for Values {
                 fn to_vec(&self) -> Vec<f64> {
                     self.to_array().to_vec()
                 }
@@ -429,27 +429,27 @@ macro_rules! model_module {
                 }
 
                 fn get_integer(&self, vr: u32) -> Option<i32> {
-                    $crate::fmi2::generated::on_stored!(self, vr, [$($ident),*], &s => s.integer(), None)
+                    $crate::fmi::generated::on_stored!(self, vr, [$($ident),*], &s => s.integer(), None)
                 }
 
                 fn set_integer(&mut self, vr: u32, value: i32) -> bool {
-                    $crate::fmi2::generated::on_stored!(self, vr, [$($ident),*], &mut s => s.set_integer(value), false)
+                    $crate::fmi::generated::on_stored!(self, vr, [$($ident),*], &mut s => s.set_integer(value), false)
                 }
 
                 fn get_boolean(&self, vr: u32) -> Option<bool> {
-                    $crate::fmi2::generated::on_stored!(self, vr, [$($ident),*], &s => s.boolean(), None)
+                    $crate::fmi::generated::on_stored!(self, vr, [$($ident),*], &s => s.boolean(), None)
                 }
 
                 fn set_boolean(&mut self, vr: u32, value: bool) -> bool {
-                    $crate::fmi2::generated::on_stored!(self, vr, [$($ident),*], &mut s => s.set_boolean(value), false)
+                    $crate::fmi::generated::on_stored!(self, vr, [$($ident),*], &mut s => s.set_boolean(value), false)
                 }
 
                 fn get_string(&self, vr: u32) -> Option<&str> {
-                    $crate::fmi2::generated::on_stored!(self, vr, [$($ident),*], &s => s.string(), None)
+                    $crate::fmi::generated::on_stored!(self, vr, [$($ident),*], &s => s.string(), None)
                 }
 
                 fn set_string(&mut self, vr: u32, value: &str) -> bool {
-                    $crate::fmi2::generated::on_stored!(self, vr, [$($ident),*], &mut s => s.set_string(value), false)
+                    $crate::fmi::generated::on_stored!(self, vr, [$($ident),*], &mut s => s.set_string(value), false)
                 }
 
                 fn strings(&self) -> Vec<String> {
@@ -466,7 +466,7 @@ macro_rules! model_module {
             }
 
             /// A new instance's model, at its start values (for the registry).
-            pub fn create() -> Box<dyn $crate::fmi2::Model> {
+            pub fn create() -> Box<dyn $crate::fmi::Model> {
                 Box::new(<$model as Default>::default())
             }
 
@@ -487,7 +487,7 @@ macro_rules! registry {
         identifiers $identifiers:ident;
         modules [$($($module:ident)::+),* $(,)?];
     ) => {
-        $crate::fmi2::generated::registry! {
+        $crate::fmi::generated::registry! {
             $(#[$doc])*
             registry $name;
             modules [$($($module)::+),*];
@@ -502,8 +502,8 @@ macro_rules! registry {
         modules [$($($module:ident)::+),* $(,)?];
     ) => {
         $(#[$doc])*
-        pub static $name: &[$crate::fmi2::ModelFactory] = &[$(
-            $crate::fmi2::ModelFactory {
+        pub static $name: &[$crate::fmi::ModelFactory] = &[$(
+            $crate::fmi::ModelFactory {
                 info: &$($module)::+::INFO,
                 create: $($module)::+::create,
             },

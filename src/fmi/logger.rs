@@ -11,23 +11,28 @@
 //! `loggingOn` is true). `fmi2SetDebugLogging` switches any of them.
 
 use super::status::*;
-use crate::fmi2::types::{fmi2CallbackFunctions, fmi2CallbackLogger, fmi2ComponentEnvironment};
 use std::ffi::{c_char, c_void, CString};
 
-/// FMI 3.0's `fmi3LogMessageCallback`: `(instanceEnvironment, status, category, message)`, no
-/// instance name and no format.
-pub type Fmi3LogMessage =
+/// A printf-like logger: `(environment, instanceName, status, category, format, ...)`, the
+/// shape of FMI 2.0's `fmi2CallbackLogger` (its layer names it so).
+pub type PrintfLogger = Option<
+    unsafe extern "C" fn(*mut c_void, *const c_char, Status, *const c_char, *const c_char, ...),
+>;
+
+/// A logger of one finished message: `(environment, status, category, message)`, no instance
+/// name and no format, the shape of FMI 3.0's `fmi3LogMessageCallback` (its layer names it so).
+pub type MessageLogger =
     Option<unsafe extern "C" fn(*mut c_void, Status, *const c_char, *const c_char)>;
 
 /// Where messages go: the callback of the standard the instance was created through.
 enum Sink {
-    Fmi2 {
-        callback: fmi2CallbackLogger,
-        environment: fmi2ComponentEnvironment,
+    Printf {
+        callback: PrintfLogger,
+        environment: *mut c_void,
         instance_name: CString,
     },
-    Fmi3 {
-        callback: Fmi3LogMessage,
+    Message {
+        callback: MessageLogger,
         environment: *mut c_void,
     },
 }
@@ -65,30 +70,33 @@ fn escaped(message: &str) -> CString {
 }
 
 impl Logger {
-    pub fn new(
-        functions: &fmi2CallbackFunctions,
+    /// A logger calling a printf-like `callback` (FMI 2.0's) with `environment` and
+    /// `instance_name`, as the importer gave them at instantiation.
+    pub fn printf(
+        callback: PrintfLogger,
+        environment: *mut c_void,
         instance_name: &str,
         categories: &'static [&'static str],
         logging_on: bool,
     ) -> Self {
-        let sink = Sink::Fmi2 {
-            callback: functions.logger,
-            environment: functions.componentEnvironment,
+        let sink = Sink::Printf {
+            callback,
+            environment,
             instance_name: c_string(instance_name),
         };
         Self::with_sink(sink, categories, logging_on)
     }
 
-    /// The logger of an FMI 3.0 instance: `logMessage` and the `instanceEnvironment` it is given
-    /// back, as `fmi3Instantiate*` received them.
-    pub fn fmi3(
-        callback: Fmi3LogMessage,
+    /// A logger calling a message `callback` (FMI 3.0's `logMessage`) with the
+    /// `environment` it is given back, as `fmi3Instantiate*` received them.
+    pub fn message(
+        callback: MessageLogger,
         environment: *mut c_void,
         categories: &'static [&'static str],
         logging_on: bool,
     ) -> Self {
         Self::with_sink(
-            Sink::Fmi3 {
+            Sink::Message {
                 callback,
                 environment,
             },
@@ -138,7 +146,7 @@ impl Logger {
             return;
         }
         match &self.sink {
-            Sink::Fmi2 {
+            Sink::Printf {
                 callback: Some(callback),
                 environment,
                 instance_name,
@@ -160,7 +168,7 @@ impl Logger {
                     );
                 }
             }
-            Sink::Fmi3 {
+            Sink::Message {
                 callback: Some(callback),
                 environment,
             } => {

@@ -79,8 +79,9 @@ pub unsafe extern "C" fn fmi2Instantiate(
     guarded(|| {
         // SAFETY: the FMI contract: strings are NULL or NUL-terminated.
         let name = unsafe { string(instanceName) }.map(|s| s.into_owned()).unwrap_or_default();
+        let logger = |categories, on| Logger::printf(functions.logger, functions.componentEnvironment, &name, categories, on);
         let refuse = |message: &str| {
-            Logger::new(&functions, &name, &["logStatusError"], false).log(fmi2Error, &format!("fmi2Instantiate: {message}"));
+            logger(&["logStatusError"], false).log(fmi2Error, &format!("fmi2Instantiate: {message}"));
             ptr::null_mut()
         };
         if name.is_empty() {
@@ -107,7 +108,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
                 ))
             }
         };
-        let logger = Logger::new(&functions, &name, factory.info.log_categories, loggingOn != fmi2False);
+        let logger = logger(factory.info.log_categories, loggingOn != fmi2False);
         let instance = Box::new(Instance::new(factory.create, logger, interface));
         instance.trace(|| format!("fmi2Instantiate: {} ({})", factory.info.model_identifier, factory.info.guid));
         Box::into_raw(instance) as fmi2Component

@@ -38,17 +38,10 @@ pub const fmi2PendingStatus: fmi2StatusKind = 1;
 pub const fmi2LastSuccessfulTime: fmi2StatusKind = 2;
 pub const fmi2Terminated: fmi2StatusKind = 3;
 
-/// The importer's logger: `(env, instanceName, status, category, message, ...)`, printf-like.
-pub type fmi2CallbackLogger = Option<
-    unsafe extern "C" fn(
-        fmi2ComponentEnvironment,
-        fmi2String,
-        fmi2Status,
-        fmi2String,
-        fmi2String,
-        ...
-    ),
->;
+/// The importer's logger: `(env, instanceName, status, category, message, ...)`, printf-like
+/// (the core's [`PrintfLogger`](crate::fmi::logger::PrintfLogger): `fmi2ComponentEnvironment`
+/// is `void*`, `fmi2String` is `const char*`, `fmi2Status` is `int`).
+pub type fmi2CallbackLogger = crate::fmi::logger::PrintfLogger;
 pub type fmi2CallbackAllocateMemory = Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>;
 pub type fmi2CallbackFreeMemory = Option<unsafe extern "C" fn(*mut c_void)>;
 pub type fmi2StepFinished = Option<unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2Status)>;

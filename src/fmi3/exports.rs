@@ -141,7 +141,7 @@ unsafe fn instantiate(
     install_panic_hook();
     guarded(|| {
         let refuse = |message: &str| {
-            Logger::fmi3(logMessage, environment, &["logStatusError"], false)
+            Logger::message(logMessage, environment, &["logStatusError"], false)
                 .log(fmi3Error, &format!("{function}: {message}"));
             ptr::null_mut()
         };
@@ -161,7 +161,7 @@ unsafe fn instantiate(
         if let Some(why) = refusal(factory) {
             return refuse(&why);
         }
-        let logger = Logger::fmi3(
+        let logger = Logger::message(
             logMessage,
             environment,
             factory.info.log_categories,
@@ -289,7 +289,7 @@ pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
 ) -> fmi3Instance {
     install_panic_hook();
     let _ = guarded(|| {
-        Logger::fmi3(logMessage, instanceEnvironment, &["logStatusError"], false).log(
+        Logger::message(logMessage, instanceEnvironment, &["logStatusError"], false).log(
             fmi3Error,
             "fmi3InstantiateScheduledExecution: this FMU does not provide Scheduled Execution (no clocks, no model partitions)",
         )

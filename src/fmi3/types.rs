@@ -44,7 +44,9 @@ pub type fmi3DependencyKind = std::os::raw::c_int;
 /// `fmi3IntervalQualifier` (a C enum).
 pub type fmi3IntervalQualifier = std::os::raw::c_int;
 
-pub type fmi3LogMessageCallback = crate::fmi::logger::Fmi3LogMessage;
+/// `(instanceEnvironment, status, category, message)`: the core's
+/// [`MessageLogger`](crate::fmi::logger::MessageLogger).
+pub type fmi3LogMessageCallback = crate::fmi::logger::MessageLogger;
 pub type fmi3ClockUpdateCallback = Option<unsafe extern "C" fn(fmi3InstanceEnvironment)>;
 pub type fmi3IntermediateUpdateCallback = Option<
     unsafe extern "C" fn(

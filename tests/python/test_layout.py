@@ -135,3 +135,39 @@ def test_the_two_abi_layers_stand_side_by_side_over_the_core():
     exporters = {p.parent.name for folder in ("fmi", "fmi2", "fmi3", "models", "physics")
                  for p, _, code in code_lines(folder) if "no_mangle" in code}
     assert exporters == {"fmi2", "fmi3"}
+
+
+# A comment, a string literal (b"", c"", r"" and r#""# too) or a char literal: text, not code.
+TEXT = re.compile(r'//[^\n]*|/\*.*?\*/|[bc]?r(#*)".*?"\1|[bc]?"(?:\\.|[^"\\])*"|\'(?:\\.|[^\'\\])\'',
+                  re.S)
+# What names a C type, constant or function of a standard's headers (fmi2Status, fmi3Float64,
+# fmi2True, fmi3LogMessageCallback, ...) or one of its layers' modules (fmi2::, $crate::fmi3::).
+STANDARD_NAME = re.compile(r"\bfmi[23](?:[A-Z]\w*|\s*::)")
+
+
+def standard_names(source):
+    """`line: name` of every standard's C name or layer path in Rust `source`, comments and
+    string literals left out (their line breaks kept, so the numbers are the file's)."""
+    code = TEXT.sub(lambda m: "\n" * m.group().count("\n"), source)
+    return [f"{code.count(chr(10), 0, m.start()) + 1}: {m.group()}"
+            for m in STANDARD_NAME.finditer(code)]
+
+
+def test_the_standard_name_rule_sees_code_and_skips_text():
+    source = '''use crate::fmi2::types::fmi2Status; // fmi3Float64 in a comment
+        let f = "fmi2DoStep"; let s = c"fmi3Status // no comment"; /* fmi2Real */
+        fn do_step_fmi3(fmi2: u8) -> Status { fmi3OK }
+        let b = '"'; let t = fmi2True;'''
+    assert standard_names(source) == ["1: fmi2::", "1: fmi2Status", "3: fmi3OK", "4: fmi2True"]
+
+
+def test_the_core_names_no_type_of_either_standard():
+    """src/fmi is standard-neutral: its code names no C type, constant or function of the FMI 2.0
+    or 3.0 headers and neither layer's module; the layers name the core's types by their headers'
+    names (fmi3Status = Status, fmi2CallbackLogger = PrintfLogger). Comments, docs and the
+    function names in strings ("fmi2DoStep", for messages) are words, not code."""
+    sources = sorted((REPO_ROOT / "src" / "fmi").glob("*.rs"))
+    assert len(sources) >= 8, "src/fmi/ moved?"
+    named = [f"{s.relative_to(REPO_ROOT)}:{hit}" for s in sources
+             for hit in standard_names(s.read_text())]
+    assert not named, "the core names a standard's C names:\n" + "\n".join(named)
