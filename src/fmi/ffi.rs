@@ -4,11 +4,12 @@
 //! valid for what their length arguments say, handles are NULL or ours and alive.
 
 use super::instance::{Instance, SavedState};
-use super::status::{Standard, Status, ERROR};
+use super::status::{function, Standard, Status, ERROR, OK};
 use std::cell::{Cell, RefCell};
 use std::collections::BTreeSet;
 use std::ffi::{c_char, c_void, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::ptr;
 use std::sync::Mutex;
 
 thread_local! {
@@ -187,6 +188,198 @@ pub fn saved_state<'a>(handle: *mut c_void) -> Option<&'a SavedState> {
     // state while it passes it to another call (FMI 2.0, 2.1.8).
     let saved = unsafe { &*(handle as *const SavedState) };
     saved.is_valid().then_some(saved)
+}
+
+// The FMU-state functions of both standards, written once: `standard` names the function and
+// its FMU-state argument in messages; the layers pass their handles and buffers on unchanged.
+
+/// `fmi2GetFMUstate` and `fmi3GetFMUState`: the instance's state into `*state`, reusing the
+/// state already there if it is not NULL (both standards let an importer pass one back).
+///
+/// # Safety
+/// `c` is NULL or a live instance of ours; `state` is NULL or points to a handle that is NULL or
+/// one this FMU returned.
+pub unsafe fn get_fmu_state(standard: Standard, c: *mut c_void, state: *mut *mut c_void) -> Status {
+    let (f, argument) = (
+        function::GET_FMU_STATE.name(standard),
+        standard.fmu_state_argument(),
+    );
+    let body = |i: &mut Instance| {
+        if state.is_null() {
+            return null_argument(i, f, argument);
+        }
+        // SAFETY: checked non-NULL; the importer passes a pointer to its state handle, which
+        // is NULL or a state we returned before (the standard lets us reuse it).
+        let current = unsafe { *state };
+        let mut slot = None;
+        if !current.is_null() {
+            slot = from_handle(current);
+            if slot.is_none() {
+                let why = format!("*{argument} is neither NULL nor a live state of this FMU");
+                return i.fail(f, &why);
+            }
+        }
+        let status = i.get_fmu_state(&mut slot);
+        // SAFETY: checked non-NULL above.
+        unsafe { *state = slot.map_or(ptr::null_mut(), into_handle) };
+        status
+    };
+    // SAFETY: passed on from this function's contract.
+    unsafe { with_instance(standard, c, f, body) }
+}
+
+/// Calls `body` with the instance behind `c` and the live state behind `state`, which `f` refuses
+/// if it is NULL or not a state of ours.
+///
+/// # Safety
+/// `c` is NULL or a live instance of ours.
+unsafe fn with_live_state(
+    standard: Standard,
+    c: *mut c_void,
+    f: &str,
+    state: *mut c_void,
+    body: impl FnOnce(&mut Instance, &SavedState) -> Status,
+) -> Status {
+    let body = |i: &mut Instance| match saved_state(state) {
+        Some(saved) => body(i, saved),
+        None => {
+            let argument = standard.fmu_state_argument();
+            i.fail(f, &format!("{argument} is NULL or not a state of this FMU"))
+        }
+    };
+    // SAFETY: passed on from this function's contract.
+    unsafe { with_instance(standard, c, f, body) }
+}
+
+/// `fmi2SetFMUstate` and `fmi3SetFMUState`.
+///
+/// # Safety
+/// `c` is NULL or a live instance of ours (`state` is checked against the live states).
+pub unsafe fn set_fmu_state(standard: Standard, c: *mut c_void, state: *mut c_void) -> Status {
+    let f = function::SET_FMU_STATE.name(standard);
+    // SAFETY: passed on from this function's contract.
+    unsafe { with_live_state(standard, c, f, state, |i, saved| i.set_fmu_state(saved)) }
+}
+
+/// `fmi2FreeFMUstate` and `fmi3FreeFMUState`: `*state` freed and set to NULL; NULL is ignored.
+///
+/// # Safety
+/// `c` is NULL or a live instance of ours; `state` is NULL or points to a handle.
+pub unsafe fn free_fmu_state(
+    standard: Standard,
+    c: *mut c_void,
+    state: *mut *mut c_void,
+) -> Status {
+    let f = function::FREE_FMU_STATE.name(standard);
+    let body = |i: &mut Instance| {
+        // SAFETY: per this function's contract, `state` is NULL or points to a handle.
+        if state.is_null() || unsafe { (*state).is_null() } {
+            return OK; // freeing nothing is ignored, as the standard says
+        }
+        // SAFETY: checked non-NULL above.
+        if from_handle(unsafe { *state }).is_none() {
+            let argument = standard.fmu_state_argument();
+            let why = format!("*{argument} is not a live state of this FMU (or was freed already)");
+            return i.fail(f, &why);
+        }
+        // SAFETY: checked non-NULL above.
+        unsafe { *state = ptr::null_mut() };
+        OK
+    };
+    // SAFETY: passed on from this function's contract.
+    unsafe { with_instance(standard, c, f, body) }
+}
+
+/// `fmi2SerializedFMUstateSize` and `fmi3SerializedFMUStateSize`.
+///
+/// # Safety
+/// `c` is NULL or a live instance of ours; `size` is NULL or points to one writable `size_t`.
+pub unsafe fn serialized_fmu_state_size(
+    standard: Standard,
+    c: *mut c_void,
+    state: *mut c_void,
+    size: *mut usize,
+) -> Status {
+    let f = function::SERIALIZED_FMU_STATE_SIZE.name(standard);
+    let body = |i: &mut Instance, saved: &SavedState| {
+        if size.is_null() {
+            return null_argument(i, f, "size");
+        }
+        // SAFETY: checked non-NULL; per this function's contract, one writable size_t.
+        unsafe { *size = saved.serialized_size() };
+        OK
+    };
+    // SAFETY: passed on from this function's contract.
+    unsafe { with_live_state(standard, c, f, state, body) }
+}
+
+/// `fmi2SerializeFMUstate` and `fmi3SerializeFMUState`: the state's bytes into the first of
+/// the `size` bytes at `buffer`.
+///
+/// # Safety
+/// `c` is NULL or a live instance of ours; `buffer` is NULL or holds `size` writable bytes.
+pub unsafe fn serialize_fmu_state(
+    standard: Standard,
+    c: *mut c_void,
+    state: *mut c_void,
+    buffer: *mut u8,
+    size: usize,
+) -> Status {
+    let f = function::SERIALIZE_FMU_STATE.name(standard);
+    let body = |i: &mut Instance, saved: &SavedState| {
+        let bytes = saved.to_bytes();
+        if size < bytes.len() {
+            let needs = function::SERIALIZED_FMU_STATE_SIZE.name(standard);
+            let why = format!(
+                "size = {size} is too small: the state needs {} bytes ({needs})",
+                bytes.len()
+            );
+            return i.fail(f, &why);
+        }
+        // SAFETY: per this function's contract, `buffer` holds `size` bytes.
+        let Some(out) = (unsafe { slice_mut(buffer, size) }) else {
+            return null_argument(i, f, "serializedState");
+        };
+        out[..bytes.len()].copy_from_slice(&bytes);
+        OK
+    };
+    // SAFETY: passed on from this function's contract.
+    unsafe { with_live_state(standard, c, f, state, body) }
+}
+
+/// `fmi2DeSerializeFMUstate` and `fmi3DeserializeFMUState`: a new state from the `size` bytes
+/// at `bytes`, into `*state`.
+///
+/// # Safety
+/// `c` is NULL or a live instance of ours; `bytes` is NULL or holds `size` bytes; `state` is
+/// NULL or points to one writable handle.
+pub unsafe fn deserialize_fmu_state(
+    standard: Standard,
+    c: *mut c_void,
+    bytes: *const u8,
+    size: usize,
+    state: *mut *mut c_void,
+) -> Status {
+    let f = function::DESERIALIZE_FMU_STATE.name(standard);
+    let body = |i: &mut Instance| {
+        // SAFETY: per this function's contract, `bytes` holds `size` bytes.
+        let Some(bytes) = (unsafe { slice(bytes, size) }) else {
+            return null_argument(i, f, "serializedState");
+        };
+        if state.is_null() {
+            return null_argument(i, f, standard.fmu_state_argument());
+        }
+        match i.deserialize_fmu_state(bytes) {
+            Ok(saved) => {
+                // SAFETY: checked non-NULL; the importer receives a new state it must free.
+                unsafe { *state = into_handle(Box::new(saved)) };
+                OK
+            }
+            Err(status) => status,
+        }
+    };
+    // SAFETY: passed on from this function's contract.
+    unsafe { with_instance(standard, c, f, body) }
 }
 
 #[cfg(test)]

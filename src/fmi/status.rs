@@ -27,6 +27,14 @@ impl Standard {
             Standard::Fmi3 => "FMI 3.0",
         }
     }
+
+    /// The name of the FMU-state argument in this standard's headers, for messages.
+    pub fn fmu_state_argument(self) -> &'static str {
+        match self {
+            Standard::Fmi2 => "FMUstate",
+            Standard::Fmi3 => "FMUState",
+        }
+    }
 }
 
 /// An FMI function of the shared core, by its name in each standard.
@@ -82,5 +90,8 @@ functions! {
     GET_ADJOINT_DERIVATIVE = "fmi2GetDirectionalDerivative", "fmi3GetAdjointDerivative";
     GET_FMU_STATE = "fmi2GetFMUstate", "fmi3GetFMUState";
     SET_FMU_STATE = "fmi2SetFMUstate", "fmi3SetFMUState";
+    FREE_FMU_STATE = "fmi2FreeFMUstate", "fmi3FreeFMUState";
+    SERIALIZED_FMU_STATE_SIZE = "fmi2SerializedFMUstateSize", "fmi3SerializedFMUStateSize";
+    SERIALIZE_FMU_STATE = "fmi2SerializeFMUstate", "fmi3SerializeFMUState";
     DESERIALIZE_FMU_STATE = "fmi2DeSerializeFMUstate", "fmi3DeserializeFMUState";
 }

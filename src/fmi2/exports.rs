@@ -23,10 +23,7 @@ use super::instance::{allowed, Instance, Interface};
 use super::logger::Logger;
 use super::types::*;
 use super::variables::VariableKind;
-use crate::fmi::ffi::{
-    from_handle, guarded, install_panic_hook, into_handle, null_argument, saved_state, slice,
-    slice_mut, string,
-};
+use crate::fmi::ffi::{self, guarded, install_panic_hook, null_argument, slice, slice_mut, string};
 use crate::fmi::Standard;
 use crate::text::Number;
 use std::os::raw::c_char;
@@ -459,7 +456,7 @@ pub unsafe extern "C" fn fmi2SetString(
     })
 }
 
-/// `fmi2GetFMUstate` of FMI 2.0.
+/// `fmi2GetFMUstate` of FMI 2.0 ([`ffi::get_fmu_state`], FMI 3.0's too).
 ///
 /// # Safety
 /// The FMI 2.0 contract (see the [module documentation](self)).
@@ -468,43 +465,21 @@ pub unsafe extern "C" fn fmi2GetFMUstate(
     c: fmi2Component,
     FMUstate: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    const F: &str = "fmi2GetFMUstate";
-    with_instance(c, F, |i| {
-        if FMUstate.is_null() {
-            return null_argument(i, F, "FMUstate");
-        }
-        // SAFETY: checked non-NULL; the importer passes a pointer to its state handle, which is
-        // NULL or a state we returned before (the standard lets us reuse it).
-        let current = unsafe { *FMUstate };
-        let mut slot = None;
-        if !current.is_null() {
-            slot = from_handle(current);
-            if slot.is_none() {
-                return i.fail(F, "*FMUstate is neither NULL nor a live state of this FMU");
-            }
-        }
-        let status = i.get_fmu_state(&mut slot);
-        let handle = slot.map_or(ptr::null_mut(), into_handle);
-        // SAFETY: checked non-NULL above.
-        unsafe { *FMUstate = handle };
-        status
-    })
+    // SAFETY: the helper's contract is part of the FMI 2.0 contract.
+    unsafe { ffi::get_fmu_state(Standard::Fmi2, c, FMUstate) }
 }
 
-/// `fmi2SetFMUstate` of FMI 2.0.
+/// `fmi2SetFMUstate` of FMI 2.0 ([`ffi::set_fmu_state`], FMI 3.0's too).
 ///
 /// # Safety
 /// The FMI 2.0 contract (see the [module documentation](self)).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, FMUstate: fmi2FMUstate) -> fmi2Status {
-    const F: &str = "fmi2SetFMUstate";
-    with_instance(c, F, |i| match saved_state(FMUstate) {
-        Some(saved) => i.set_fmu_state(saved),
-        None => i.fail(F, "FMUstate is NULL or not a state of this FMU"),
-    })
+    // SAFETY: the helper's contract is part of the FMI 2.0 contract.
+    unsafe { ffi::set_fmu_state(Standard::Fmi2, c, FMUstate) }
 }
 
-/// `fmi2FreeFMUstate` of FMI 2.0.
+/// `fmi2FreeFMUstate` of FMI 2.0 ([`ffi::free_fmu_state`], FMI 3.0's too).
 ///
 /// # Safety
 /// The FMI 2.0 contract (see the [module documentation](self)).
@@ -513,27 +488,11 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
     c: fmi2Component,
     FMUstate: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    const F: &str = "fmi2FreeFMUstate";
-    with_instance(c, F, |i| {
-        // SAFETY: the FMI contract: FMUstate is NULL or points to a state handle.
-        if FMUstate.is_null() || unsafe { (*FMUstate).is_null() } {
-            return fmi2OK; // freeing nothing is ignored, as the standard says
-        }
-        // SAFETY: checked non-NULL above.
-        let handle = unsafe { *FMUstate };
-        if from_handle(handle).is_none() {
-            return i.fail(
-                F,
-                "*FMUstate is not a live state of this FMU (or was freed already)",
-            );
-        }
-        // SAFETY: checked non-NULL above.
-        unsafe { *FMUstate = ptr::null_mut() };
-        fmi2OK
-    })
+    // SAFETY: the helper's contract is part of the FMI 2.0 contract.
+    unsafe { ffi::free_fmu_state(Standard::Fmi2, c, FMUstate) }
 }
 
-/// `fmi2SerializedFMUstateSize` of FMI 2.0.
+/// `fmi2SerializedFMUstateSize` of FMI 2.0 ([`ffi::serialized_fmu_state_size`], FMI 3.0's too).
 ///
 /// # Safety
 /// The FMI 2.0 contract (see the [module documentation](self)).
@@ -543,21 +502,11 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
     FMUstate: fmi2FMUstate,
     size: *mut usize,
 ) -> fmi2Status {
-    const F: &str = "fmi2SerializedFMUstateSize";
-    with_instance(c, F, |i| {
-        let Some(saved) = saved_state(FMUstate) else {
-            return i.fail(F, "FMUstate is NULL or not a state of this FMU");
-        };
-        if size.is_null() {
-            return null_argument(i, F, "size");
-        }
-        // SAFETY: checked non-NULL; the importer passes a pointer to one size_t.
-        unsafe { *size = saved.serialized_size() };
-        fmi2OK
-    })
+    // SAFETY: the helper's contract is part of the FMI 2.0 contract.
+    unsafe { ffi::serialized_fmu_state_size(Standard::Fmi2, c, FMUstate, size) }
 }
 
-/// `fmi2SerializeFMUstate` of FMI 2.0.
+/// `fmi2SerializeFMUstate` of FMI 2.0 ([`ffi::serialize_fmu_state`], FMI 3.0's too).
 ///
 /// # Safety
 /// The FMI 2.0 contract (see the [module documentation](self)).
@@ -568,25 +517,11 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
     serializedState: *mut fmi2Byte,
     size: usize,
 ) -> fmi2Status {
-    const F: &str = "fmi2SerializeFMUstate";
-    with_instance(c, F, |i| {
-        let Some(saved) = saved_state(FMUstate) else {
-            return i.fail(F, "FMUstate is NULL or not a state of this FMU");
-        };
-        let bytes = saved.to_bytes();
-        if size < bytes.len() {
-            return i.fail(F, &format!("size = {size} is too small: the state needs {} bytes (fmi2SerializedFMUstateSize)", bytes.len()));
-        }
-        // SAFETY: the FMI contract: serializedState holds `size` bytes.
-        let Some(buffer) = (unsafe { slice_mut(serializedState as *mut u8, size) }) else {
-            return null_argument(i, F, "serializedState");
-        };
-        buffer[..bytes.len()].copy_from_slice(&bytes);
-        fmi2OK
-    })
+    // SAFETY: the helper's contract is part of the FMI 2.0 contract.
+    unsafe { ffi::serialize_fmu_state(Standard::Fmi2, c, FMUstate, serializedState.cast(), size) }
 }
 
-/// `fmi2DeSerializeFMUstate` of FMI 2.0.
+/// `fmi2DeSerializeFMUstate` of FMI 2.0 ([`ffi::deserialize_fmu_state`], FMI 3.0's too).
 ///
 /// # Safety
 /// The FMI 2.0 contract (see the [module documentation](self)).
@@ -597,24 +532,8 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     size: usize,
     FMUstate: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    const F: &str = "fmi2DeSerializeFMUstate";
-    with_instance(c, F, |i| {
-        // SAFETY: the FMI contract: serializedState holds `size` bytes.
-        let Some(bytes) = (unsafe { slice(serializedState as *const u8, size) }) else {
-            return null_argument(i, F, "serializedState");
-        };
-        if FMUstate.is_null() {
-            return null_argument(i, F, "FMUstate");
-        }
-        match i.deserialize_fmu_state(bytes) {
-            Ok(saved) => {
-                // SAFETY: checked non-NULL; the importer receives a new state it must free.
-                unsafe { *FMUstate = into_handle(Box::new(saved)) };
-                fmi2OK
-            }
-            Err(status) => status,
-        }
-    })
+    // SAFETY: the helper's contract is part of the FMI 2.0 contract.
+    unsafe { ffi::deserialize_fmu_state(Standard::Fmi2, c, serializedState.cast(), size, FMUstate) }
 }
 
 /// `fmi2GetDirectionalDerivative` of FMI 2.0.

@@ -26,10 +26,9 @@
 
 use super::types::*;
 use crate::fmi::ffi::{
-    from_handle, guarded, install_panic_hook, instance, into_handle, null_argument, saved_state,
-    slice, slice_mut, string,
+    guarded, install_panic_hook, instance, null_argument, slice, slice_mut, string,
 };
-use crate::fmi::instance::{allowed, Instance, Interface};
+use crate::fmi::instance::{allowed, Count, Instance, Interface};
 use crate::fmi::logger::Logger;
 use crate::fmi::{ModelFactory, Standard, VariableKind};
 use crate::text::Number;
@@ -776,164 +775,30 @@ refused! {
     fmi3GetOutputDerivatives(_vr: *const fmi3ValueReference, _n: usize, _orders: *const fmi3Int32, _values: *mut fmi3Float64, _nValues: usize) => "output derivatives are not provided (maxOutputDerivativeOrder = 0)";
 }
 
-/// `fmi3GetFMUState` of FMI 3.0.
-///
-/// # Safety
-/// The FMI 3.0 contract (see the [module documentation](self)).
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetFMUState(
-    instance: fmi3Instance,
-    FMUState: *mut fmi3FMUState,
-) -> fmi3Status {
-    const F: &str = "fmi3GetFMUState";
-    with_instance(instance, F, |i| {
-        if FMUState.is_null() {
-            return null_argument(i, F, "FMUState");
+/// The FMU-state functions, each passing its arguments on to the core's function of the same
+/// job, which FMI 2.0's call too: `$name($arguments) => $helper` ([`crate::fmi::ffi`]).
+macro_rules! fmu_state {
+    ($($name:ident($($arg:ident: $ty:ty),*) => $helper:ident;)*) => {$(
+        #[doc = concat!("`", stringify!($name), "` of FMI 3.0 ([`crate::fmi::ffi::", stringify!($helper), "`]).")]
+        ///
+        /// # Safety
+        /// The FMI 3.0 contract (see the [module documentation](self)).
+        #[no_mangle]
+        pub unsafe extern "C" fn $name($($arg: $ty),*) -> fmi3Status {
+            // SAFETY: the helper's contract (a live instance of ours or NULL, pointers NULL or
+            // valid for what their lengths say) is part of the FMI 3.0 contract.
+            unsafe { crate::fmi::ffi::$helper(Standard::Fmi3, $($arg),*) }
         }
-        // SAFETY: checked non-NULL; the importer passes a pointer to its state handle, which is
-        // NULL or a state we returned before (the standard lets us reuse it).
-        let current = unsafe { *FMUState };
-        let mut slot = None;
-        if !current.is_null() {
-            slot = from_handle(current);
-            if slot.is_none() {
-                return i.fail(F, "*FMUState is neither NULL nor a live state of this FMU");
-            }
-        }
-        let status = i.get_fmu_state(&mut slot);
-        let handle = slot.map_or(ptr::null_mut(), into_handle);
-        // SAFETY: checked non-NULL above.
-        unsafe { *FMUState = handle };
-        status
-    })
+    )*};
 }
 
-/// `fmi3SetFMUState` of FMI 3.0.
-///
-/// # Safety
-/// The FMI 3.0 contract (see the [module documentation](self)).
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetFMUState(
-    instance: fmi3Instance,
-    FMUState: fmi3FMUState,
-) -> fmi3Status {
-    const F: &str = "fmi3SetFMUState";
-    with_instance(instance, F, |i| match saved_state(FMUState) {
-        Some(saved) => i.set_fmu_state(saved),
-        None => i.fail(F, "FMUState is NULL or not a state of this FMU"),
-    })
-}
-
-/// `fmi3FreeFMUState` of FMI 3.0.
-///
-/// # Safety
-/// The FMI 3.0 contract (see the [module documentation](self)).
-#[no_mangle]
-pub unsafe extern "C" fn fmi3FreeFMUState(
-    instance: fmi3Instance,
-    FMUState: *mut fmi3FMUState,
-) -> fmi3Status {
-    const F: &str = "fmi3FreeFMUState";
-    with_instance(instance, F, |i| {
-        // SAFETY: the FMI contract: FMUState is NULL or points to a state handle.
-        if FMUState.is_null() || unsafe { (*FMUState).is_null() } {
-            return fmi3OK; // freeing nothing is ignored, as the standard says
-        }
-        // SAFETY: checked non-NULL above.
-        if from_handle(unsafe { *FMUState }).is_none() {
-            return i.fail(
-                F,
-                "*FMUState is not a live state of this FMU (or was freed already)",
-            );
-        }
-        // SAFETY: checked non-NULL above.
-        unsafe { *FMUState = ptr::null_mut() };
-        fmi3OK
-    })
-}
-
-/// `fmi3SerializedFMUStateSize` of FMI 3.0.
-///
-/// # Safety
-/// The FMI 3.0 contract (see the [module documentation](self)).
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
-    instance: fmi3Instance,
-    FMUState: fmi3FMUState,
-    size: *mut usize,
-) -> fmi3Status {
-    const F: &str = "fmi3SerializedFMUStateSize";
-    with_instance(instance, F, |i| {
-        let Some(saved) = saved_state(FMUState) else {
-            return i.fail(F, "FMUState is NULL or not a state of this FMU");
-        };
-        if size.is_null() {
-            return null_argument(i, F, "size");
-        }
-        // SAFETY: checked non-NULL; the importer passes a pointer to one size_t.
-        unsafe { *size = saved.serialized_size() };
-        fmi3OK
-    })
-}
-
-/// `fmi3SerializeFMUState` of FMI 3.0.
-///
-/// # Safety
-/// The FMI 3.0 contract (see the [module documentation](self)).
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SerializeFMUState(
-    instance: fmi3Instance,
-    FMUState: fmi3FMUState,
-    serializedState: *mut fmi3Byte,
-    size: usize,
-) -> fmi3Status {
-    const F: &str = "fmi3SerializeFMUState";
-    with_instance(instance, F, |i| {
-        let Some(saved) = saved_state(FMUState) else {
-            return i.fail(F, "FMUState is NULL or not a state of this FMU");
-        };
-        let bytes = saved.to_bytes();
-        if size < bytes.len() {
-            return i.fail(F, &format!("size = {size} is too small: the state needs {} bytes (fmi3SerializedFMUStateSize)", bytes.len()));
-        }
-        // SAFETY: the FMI contract: serializedState holds `size` bytes.
-        let Some(buffer) = (unsafe { slice_mut(serializedState, size) }) else {
-            return null_argument(i, F, "serializedState");
-        };
-        buffer[..bytes.len()].copy_from_slice(&bytes);
-        fmi3OK
-    })
-}
-
-/// `fmi3DeserializeFMUState` of FMI 3.0.
-///
-/// # Safety
-/// The FMI 3.0 contract (see the [module documentation](self)).
-#[no_mangle]
-pub unsafe extern "C" fn fmi3DeserializeFMUState(
-    instance: fmi3Instance,
-    serializedState: *const fmi3Byte,
-    size: usize,
-    FMUState: *mut fmi3FMUState,
-) -> fmi3Status {
-    const F: &str = "fmi3DeserializeFMUState";
-    with_instance(instance, F, |i| {
-        // SAFETY: the FMI contract: serializedState holds `size` bytes.
-        let Some(bytes) = (unsafe { slice(serializedState, size) }) else {
-            return null_argument(i, F, "serializedState");
-        };
-        if FMUState.is_null() {
-            return null_argument(i, F, "FMUState");
-        }
-        match i.deserialize_fmu_state(bytes) {
-            Ok(saved) => {
-                // SAFETY: checked non-NULL; the importer receives a new state it must free.
-                unsafe { *FMUState = into_handle(Box::new(saved)) };
-                fmi3OK
-            }
-            Err(status) => status,
-        }
-    })
+fmu_state! {
+    fmi3GetFMUState(instance: fmi3Instance, FMUState: *mut fmi3FMUState) => get_fmu_state;
+    fmi3SetFMUState(instance: fmi3Instance, FMUState: fmi3FMUState) => set_fmu_state;
+    fmi3FreeFMUState(instance: fmi3Instance, FMUState: *mut fmi3FMUState) => free_fmu_state;
+    fmi3SerializedFMUStateSize(instance: fmi3Instance, FMUState: fmi3FMUState, size: *mut usize) => serialized_fmu_state_size;
+    fmi3SerializeFMUState(instance: fmi3Instance, FMUState: fmi3FMUState, serializedState: *mut fmi3Byte, size: usize) => serialize_fmu_state;
+    fmi3DeserializeFMUState(instance: fmi3Instance, serializedState: *const fmi3Byte, size: usize, FMUState: *mut fmi3FMUState) => deserialize_fmu_state;
 }
 
 /// The arrays of fmi3GetDirectionalDerivative and fmi3GetAdjointDerivative: `seed` holds
@@ -1188,49 +1053,34 @@ vector_out! {
     fmi3GetNominalsOfContinuousStates(nominals, nContinuousStates) => get_nominals;
 }
 
-/// `fmi3GetNumberOfEventIndicators` of FMI 3.0 (as the model description declares).
-///
-/// # Safety
-/// The FMI 3.0 contract (see the [module documentation](self)).
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(
-    instance: fmi3Instance,
-    nEventIndicators: *mut usize,
-) -> fmi3Status {
-    const F: &str = "fmi3GetNumberOfEventIndicators";
-    with_instance(instance, F, |i| match i.count(F, Count::EventIndicators) {
-        Ok(n) if !nEventIndicators.is_null() => {
-            // SAFETY: checked non-NULL; a pointer to one size_t.
-            unsafe { *nEventIndicators = n };
-            fmi3OK
+/// The Model Exchange functions that count, as the model description declares:
+/// `$name($out) => what they count`.
+macro_rules! count_out {
+    ($($name:ident($out:ident) => $what:ident;)*) => {$(
+        #[doc = concat!("`", stringify!($name), "` of FMI 3.0 (as the model description declares).")]
+        ///
+        /// # Safety
+        /// The FMI 3.0 contract (see the [module documentation](self)).
+        #[no_mangle]
+        pub unsafe extern "C" fn $name(instance: fmi3Instance, $out: *mut usize) -> fmi3Status {
+            const F: &str = stringify!($name);
+            with_instance(instance, F, |i| match i.count(F, Count::$what) {
+                Ok(n) if !$out.is_null() => {
+                    // SAFETY: checked non-NULL; a pointer to one size_t.
+                    unsafe { *$out = n };
+                    fmi3OK
+                }
+                Ok(_) => null_argument(i, F, stringify!($out)),
+                Err(e) => e,
+            })
         }
-        Ok(_) => null_argument(i, F, "nEventIndicators"),
-        Err(e) => e,
-    })
+    )*};
 }
 
-/// `fmi3GetNumberOfContinuousStates` of FMI 3.0 (as the model description declares).
-///
-/// # Safety
-/// The FMI 3.0 contract (see the [module documentation](self)).
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(
-    instance: fmi3Instance,
-    nContinuousStates: *mut usize,
-) -> fmi3Status {
-    const F: &str = "fmi3GetNumberOfContinuousStates";
-    with_instance(instance, F, |i| match i.count(F, Count::ContinuousStates) {
-        Ok(n) if !nContinuousStates.is_null() => {
-            // SAFETY: checked non-NULL; a pointer to one size_t.
-            unsafe { *nContinuousStates = n };
-            fmi3OK
-        }
-        Ok(_) => null_argument(i, F, "nContinuousStates"),
-        Err(e) => e,
-    })
+count_out! {
+    fmi3GetNumberOfEventIndicators(nEventIndicators) => EventIndicators;
+    fmi3GetNumberOfContinuousStates(nContinuousStates) => ContinuousStates;
 }
-
-use crate::fmi::instance::Count;
 
 /// `fmi3DoStep` of FMI 3.0: see [`Instance::do_step_fmi3`] for what a step that cannot go on
 /// answers. `eventHandlingNeeded` is always false (no Event Mode in Co-Simulation).
