@@ -144,28 +144,59 @@ pub(crate) fn parse_bool(text: &str) -> Option<bool> {
     }
 }
 
-/// What the parser is inside of, where that decides what an element means.
+/// What the FMI 2.0 parser is inside of, where that decides what an element means.
 #[derive(Default)]
 struct Reading {
-    description: ModelDescription,
-    root_seen: bool,
-    /// The open elements, outermost first.
-    open: Vec<Vec<u8>>,
+    walk: Walk,
     /// The variable being read and whether its type element came.
     variable: Option<(ScalarVariable, bool)>,
-    /// The `name` of the vendor annotation's `Tool` being read.
+}
+
+/// What a pass keeps for both standards: the description so far, the open elements, whether
+/// the root came and the vendor annotation's `Tool` being read.
+#[derive(Default)]
+pub(crate) struct Walk {
+    pub(crate) description: ModelDescription,
+    /// The open elements, outermost first.
+    open: Vec<Vec<u8>>,
+    root_seen: bool,
     tool: Option<String>,
+}
+
+impl Walk {
+    /// The innermost open element's name.
+    pub(crate) fn parent(&self) -> &[u8] {
+        self.open.last().map_or(&[], |p| p.as_slice())
+    }
+
+    /// The description read, if it had its root element.
+    pub(crate) fn finish(self) -> Result<ModelDescription> {
+        if !self.root_seen {
+            return Err("modelDescription.xml has no fmiModelDescription element".into());
+        }
+        Ok(self.description)
+    }
 }
 
 /// The tool name of this project's vendor annotations.
 pub(crate) const TOOL: &str = "pendulum-fmu";
 
-/// One pass over a description's elements: what a reader does where an element starts and ends.
+/// One pass over a description's elements: what a reader of one standard does where an element
+/// starts and ends, beyond the root and the elements both standards spell alike ([`walk`] reads
+/// those).
 pub(crate) trait Pass {
     type Error: From<ParseError>;
-    /// The open elements, outermost first.
-    fn open(&mut self) -> &mut Vec<Vec<u8>>;
-    fn start(&mut self, e: &BytesStart) -> std::result::Result<(), Self::Error>;
+    /// The root's attribute that identifies the model (`guid`, `instantiationToken`).
+    const TOKEN: &'static str;
+    fn walk(&mut self) -> &mut Walk;
+    /// Element `name` inside `parent`, with its attributes `a`.
+    fn start(
+        &mut self,
+        parent: &[u8],
+        name: &[u8],
+        a: &Attributes,
+    ) -> std::result::Result<(), Self::Error>;
+    /// The end of element `name` (its parent innermost again).
     fn end(&mut self, name: &[u8]) -> std::result::Result<(), Self::Error>;
 }
 
@@ -179,15 +210,15 @@ pub(crate) fn walk<P: Pass>(xml: &str, pass: &mut P) -> std::result::Result<(), 
         match event {
             Event::Eof => return Ok(()),
             Event::Start(e) => {
-                pass.start(&e)?;
-                pass.open().push(e.name().as_ref().to_vec());
+                start(pass, &e)?;
+                pass.walk().open.push(e.name().as_ref().to_vec());
             }
             Event::Empty(e) => {
-                pass.start(&e)?;
+                start(pass, &e)?;
                 pass.end(e.name().as_ref())?;
             }
             Event::End(e) => {
-                pass.open().pop();
+                pass.walk().open.pop();
                 pass.end(e.name().as_ref())?;
             }
             _ => {}
@@ -195,54 +226,50 @@ pub(crate) fn walk<P: Pass>(xml: &str, pass: &mut P) -> std::result::Result<(), 
     }
 }
 
+/// The start of element `e`: the root and the elements both standards spell alike read here,
+/// any other handed to `pass`.
+fn start<P: Pass>(pass: &mut P, e: &BytesStart) -> std::result::Result<(), P::Error> {
+    let name = e.name();
+    let name = name.as_ref();
+    let a = Attributes::of(e)?;
+    let w = pass.walk();
+    let parent = w.parent().to_vec();
+    if shared_element(&mut w.description, &mut w.tool, &parent, name, &a)? {
+        return Ok(());
+    }
+    if name == b"fmiModelDescription" && w.open.is_empty() {
+        w.root_seen = true;
+        return Ok(root(&mut w.description, &a, P::TOKEN)?);
+    }
+    pass.start(&parent, name, &a)
+}
+
 pub(crate) fn model_description(xml: &str) -> Result<ModelDescription> {
     let mut reading = Reading::default();
     walk(xml, &mut reading)?;
-    reading.finish()
+    reading.walk.finish()
 }
 
 impl Pass for Reading {
     type Error = ParseError;
-    fn open(&mut self) -> &mut Vec<Vec<u8>> {
-        &mut self.open
-    }
-    fn start(&mut self, e: &BytesStart) -> Result<()> {
-        self.element(e)
-    }
-    fn end(&mut self, name: &[u8]) -> Result<()> {
-        self.close(name)
-    }
-}
+    const TOKEN: &'static str = "guid";
 
-impl Reading {
-    /// The innermost open element's name.
-    fn parent(&self) -> &[u8] {
-        self.open.last().map_or(&[], |p| p.as_slice())
+    fn walk(&mut self) -> &mut Walk {
+        &mut self.walk
     }
 
-    fn element(&mut self, e: &BytesStart) -> Result<()> {
-        let name = e.name();
-        let name = name.as_ref();
-        let a = Attributes::of(e)?;
-        let parent = self.parent().to_vec();
-        let d = &mut self.description;
-        if shared_element(d, &mut self.tool, &parent, name, &a)? {
-            return Ok(());
-        }
-        match (parent.as_slice(), name) {
-            (_, b"fmiModelDescription") if self.open.is_empty() => {
-                self.root_seen = true;
-                root(d, &a, "guid")?;
-            }
+    fn start(&mut self, parent: &[u8], name: &[u8], a: &Attributes) -> Result<()> {
+        let d = &mut self.walk.description;
+        match (parent, name) {
             (b"fmiModelDescription", b"ModelExchange") => {
                 d.model_exchange = Some(ModelExchange {
-                    interface: interface(&a)?,
+                    interface: interface(a)?,
                     completed_integrator_step_not_needed: a
                         .flag("completedIntegratorStepNotNeeded")?,
                     provides_evaluate_discrete_states: false,
                 });
             }
-            (b"fmiModelDescription", b"CoSimulation") => d.co_simulation = Some(co_simulation(&a)?),
+            (b"fmiModelDescription", b"CoSimulation") => d.co_simulation = Some(co_simulation(a)?),
             (b"TypeDefinitions", b"SimpleType") => d.type_definitions.push(SimpleType {
                 name: a.required("name")?,
                 description: a.text("description"),
@@ -253,17 +280,17 @@ impl Reading {
             (b"SimpleType", kind) => {
                 if let (Some(t), Some(var_type)) = (d.type_definitions.last_mut(), type_of(kind)) {
                     t.var_type = var_type;
-                    t.attributes = type_attributes(&a)?;
+                    t.attributes = type_attributes(a)?;
                 }
             }
             (b"ModelVariables", b"ScalarVariable") => {
-                self.variable = Some((scalar_variable(&a)?, false));
+                self.variable = Some((scalar_variable(a)?, false));
             }
-            (b"ScalarVariable", kind) => self.variable_type(kind, &a)?,
+            (b"ScalarVariable", kind) => self.variable_type(kind, a)?,
             (b"Outputs" | b"Derivatives" | b"InitialUnknowns", b"Unknown") => {
-                let unknown = unknown(&a)?;
+                let unknown = unknown(a)?;
                 let s = &mut d.model_structure;
-                match parent.as_slice() {
+                match parent {
                     b"Outputs" => s.outputs.push(unknown),
                     b"Derivatives" => s.derivatives.push(unknown),
                     _ => s.initial_unknowns.push(unknown),
@@ -274,6 +301,26 @@ impl Reading {
         Ok(())
     }
 
+    fn end(&mut self, name: &[u8]) -> Result<()> {
+        if name != b"ScalarVariable" || self.walk.parent() != b"ModelVariables" {
+            return Ok(());
+        }
+        match self.variable.take() {
+            Some((variable, true)) => self.walk.description.variables.push(variable),
+            Some((variable, false)) => {
+                return Err(format!(
+                    "ScalarVariable {} has no type element (Real, Integer, ...)",
+                    variable.name
+                )
+                .into())
+            }
+            None => {}
+        }
+        Ok(())
+    }
+}
+
+impl Reading {
     /// The type element of the variable being read (the first, should there be more).
     fn variable_type(&mut self, kind: &[u8], a: &Attributes) -> Result<()> {
         let (Some((variable, typed)), Some(var_type)) = (self.variable.as_mut(), type_of(kind))
@@ -291,31 +338,6 @@ impl Reading {
         variable.derivative = a.integer("derivative")?;
         variable.reinit = a.flag("reinit")?;
         Ok(())
-    }
-
-    fn close(&mut self, name: &[u8]) -> Result<()> {
-        if name != b"ScalarVariable" || self.parent() != b"ModelVariables" {
-            return Ok(());
-        }
-        match self.variable.take() {
-            Some((variable, true)) => self.description.variables.push(variable),
-            Some((variable, false)) => {
-                return Err(format!(
-                    "ScalarVariable {} has no type element (Real, Integer, ...)",
-                    variable.name
-                )
-                .into())
-            }
-            None => {}
-        }
-        Ok(())
-    }
-
-    fn finish(self) -> Result<ModelDescription> {
-        if !self.root_seen {
-            return Err("modelDescription.xml has no fmiModelDescription element".into());
-        }
-        Ok(self.description)
     }
 }
 

@@ -20,11 +20,10 @@
 //! structural parameters.
 
 use crate::parse::{
-    parse_bool, root, shared_element, type_attributes, walk, Attributes, Pass,
-    Result as ParseResult,
+    parse_bool, type_attributes, walk, Attributes, Pass, Result as ParseResult, Walk,
 };
 use crate::*;
-use quick_xml::events::{BytesStart, Event};
+use quick_xml::events::Event;
 use quick_xml::Reader;
 use std::collections::HashMap;
 
@@ -183,33 +182,15 @@ fn type_definition(element: &[u8]) -> Option<VarType> {
 /// into indices.
 #[derive(Default)]
 struct Reading {
-    description: ModelDescription,
-    root_seen: bool,
-    open: Vec<Vec<u8>>,
+    walk: Walk,
     /// The variable being read (its `derivative` still a value reference).
     variable: Option<ScalarVariable>,
-    /// The `name` of the vendor annotation's `Tool` being read.
-    tool: Option<String>,
 }
 
 fn model_description(xml: &str) -> Result<ModelDescription> {
     let mut reading = Reading::default();
     walk(xml, &mut reading)?;
     reading.finish()
-}
-
-impl Pass for Reading {
-    type Error = ReadError;
-    fn open(&mut self) -> &mut Vec<Vec<u8>> {
-        &mut self.open
-    }
-    fn start(&mut self, e: &BytesStart) -> Result<()> {
-        self.element(e)
-    }
-    fn end(&mut self, name: &[u8]) -> Result<()> {
-        self.close(name);
-        Ok(())
-    }
 }
 
 /// An [`Unsupported`] error for element `element` of the variable (or item) `name`.
@@ -221,34 +202,26 @@ fn unsupported(element: &[u8], name: Option<String>, what: Unsupported) -> ReadE
     }
 }
 
-impl Reading {
-    fn parent(&self) -> &[u8] {
-        self.open.last().map_or(&[], |p| p.as_slice())
+impl Pass for Reading {
+    type Error = ReadError;
+    const TOKEN: &'static str = "instantiationToken";
+
+    fn walk(&mut self) -> &mut Walk {
+        &mut self.walk
     }
 
-    fn element(&mut self, e: &BytesStart) -> Result<()> {
-        let name = e.name();
-        let name = name.as_ref();
-        let a = Attributes::of(e)?;
-        let parent = self.parent().to_vec();
-        let d = &mut self.description;
-        if shared_element(d, &mut self.tool, &parent, name, &a)? {
-            return Ok(());
-        }
-        match (parent.as_slice(), name) {
-            (_, b"fmiModelDescription") if self.open.is_empty() => {
-                self.root_seen = true;
-                root(d, &a, "instantiationToken")?;
-            }
+    fn start(&mut self, parent: &[u8], name: &[u8], a: &Attributes) -> Result<()> {
+        let d = &mut self.walk.description;
+        match (parent, name) {
             (b"fmiModelDescription", b"ModelExchange") => {
                 d.model_exchange = Some(ModelExchange {
-                    interface: interface(&a)?,
+                    interface: interface(a)?,
                     completed_integrator_step_not_needed: !a
                         .flag("needsCompletedIntegratorStep")?,
                     provides_evaluate_discrete_states: a.flag("providesEvaluateDiscreteStates")?,
                 });
             }
-            (b"fmiModelDescription", b"CoSimulation") => d.co_simulation = Some(co_simulation(&a)?),
+            (b"fmiModelDescription", b"CoSimulation") => d.co_simulation = Some(co_simulation(a)?),
             (b"fmiModelDescription", b"ScheduledExecution") => d.scheduled_execution = true,
             (b"TypeDefinitions", kind) => {
                 if let Some(var_type) = type_definition(kind) {
@@ -256,15 +229,15 @@ impl Reading {
                         name: a.required("name")?,
                         description: a.text("description"),
                         var_type,
-                        attributes: type_attributes(&a)?,
+                        attributes: type_attributes(a)?,
                         items: Vec::new(),
                     });
                 }
             }
-            (b"ModelVariables", kind) => self.variable = Some(variable(kind, &a)?),
+            (b"ModelVariables", kind) => self.variable = Some(variable(kind, a)?),
             (_, b"Dimension") if self.variable.is_some() => {
                 let name = self.variable.as_ref().map(|v| v.name.clone());
-                return Err(unsupported(&parent, name, Unsupported::Array));
+                return Err(unsupported(parent, name, Unsupported::Array));
             }
             (b"String", b"Start") => {
                 if let Some(v) = self.variable.as_mut() {
@@ -283,27 +256,27 @@ impl Reading {
                     b"EventIndicator" => &mut s.event_indicators,
                     _ => return Ok(()),
                 };
-                list.push(unknown(&a)?);
+                list.push(unknown(a)?);
             }
             _ => {}
         }
         Ok(())
     }
 
-    fn close(&mut self, name: &[u8]) {
-        if self.parent() == b"ModelVariables" && variable_type(name).is_some() {
+    fn end(&mut self, name: &[u8]) -> Result<()> {
+        if self.walk.parent() == b"ModelVariables" && variable_type(name).is_some() {
             if let Some(variable) = self.variable.take() {
-                self.description.variables.push(variable);
+                self.walk.description.variables.push(variable);
             }
         }
+        Ok(())
     }
+}
 
+impl Reading {
     /// The description with value references turned into 1-based indices.
     fn finish(self) -> Result<ModelDescription> {
-        if !self.root_seen {
-            return Err("modelDescription.xml has no fmiModelDescription element".into());
-        }
-        let mut d = self.description;
+        let mut d = self.walk.finish()?;
         let mut index_of = HashMap::new();
         for (i, v) in d.variables.iter().enumerate() {
             if index_of.insert(v.value_reference, i + 1).is_some() {
