@@ -73,17 +73,28 @@ unsafe fn fmi2_deserialize(input: &Input, bytes: &[u8]) {
             bytes.len(),
             &mut state,
         );
-        if status == fmi2OK {
-            assert!(!state.is_null());
-            assert_eq!(fmi2SetFMUstate(c, state), fmi2OK);
-            let mut value = 0.0;
-            harness::assert_status(fmi2GetReal(c, [0u32].as_ptr(), 1, &mut value));
-            harness::assert_status(fmi2DoStep(c, time_of(bytes), 0.01, fmi2True));
-            assert_eq!(fmi2FreeFMUstate(c, &mut state), fmi2OK);
-        } else {
+        if status != fmi2OK {
             assert_eq!(status, fmi2Error);
             assert!(state.is_null());
+            return;
         }
+        assert!(!state.is_null());
+        assert_eq!(fmi2SetFMUstate(c, state), fmi2OK);
+        assert_eq!(fmi2FreeFMUstate(c, &mut state), fmi2OK);
+        every_real_finite_or_refused(input);
+        if input.model_exchange {
+            let mut dx = [0.0; 8];
+            let n = input.info.continuous_states.len().min(dx.len());
+            let status = harness::assert_status(fmi2GetDerivatives(c, dx.as_mut_ptr(), n));
+            assert!(
+                status != fmi2OK || dx.iter().all(|d| d.is_finite()),
+                "{dx:?}"
+            );
+        } else {
+            harness::assert_status(fmi2DoStep(c, time_of(bytes), 0.01, fmi2True));
+        }
+        every_real_finite_or_refused(input);
+        a_taken_state_reserializes(input);
     }
 }
 
@@ -103,7 +114,7 @@ unsafe fn fmi3_deserialize(input: &Input, bytes: &[u8]) {
         assert!(!state.is_null());
         assert_eq!(fmi3SetFMUState(c, state), fmi3OK);
         assert_eq!(fmi3FreeFMUState(c, &mut state), fmi3OK);
-        every_float64_finite_or_refused(input);
+        every_real_finite_or_refused(input);
         let (mut event, mut terminate, mut early, mut last) = (0, 0, 0, 0.0);
         let mut dx = [0.0; 8];
         let n = input.info.continuous_states.len().min(dx.len());
@@ -127,39 +138,70 @@ unsafe fn fmi3_deserialize(input: &Input, bytes: &[u8]) {
                 &mut last,
             ));
         }
-        every_float64_finite_or_refused(input);
-        // A state taken now is one of ours: it serializes, and deserializes again.
-        assert_eq!(fmi3GetFMUState(c, &mut state), fmi3OK);
-        let mut size = 0;
-        assert_eq!(fmi3SerializedFMUStateSize(c, state, &mut size), fmi3OK);
-        let mut again = vec![0u8; size];
-        assert_eq!(
-            fmi3SerializeFMUState(c, state, again.as_mut_ptr(), size),
-            fmi3OK
-        );
-        let mut copy: fmi3FMUState = std::ptr::null_mut();
-        assert_eq!(
-            fmi3DeserializeFMUState(c, again.as_ptr(), size, &mut copy),
-            fmi3OK,
-            "a state this FMU serialized is refused"
-        );
-        assert_eq!(fmi3FreeFMUState(c, &mut copy), fmi3OK);
-        assert_eq!(fmi3FreeFMUState(c, &mut state), fmi3OK);
+        every_real_finite_or_refused(input);
+        a_taken_state_reserializes(input);
     }
 }
 
-/// Every Float64 variable reads as a finite number, or the read is refused.
+/// A state taken now (after whatever the fuzzed state led to) is one of ours: it is taken,
+/// sized, serialized and deserialized again (`fmi2OK` and `fmi3OK` are both 0), then freed.
 ///
 /// # Safety
-/// `input.instance` is a live FMI 3.0 instance.
-unsafe fn every_float64_finite_or_refused(input: &Input) {
+/// `input.instance` is a live instance of `input.standard`.
+unsafe fn a_taken_state_reserializes(input: &Input) {
+    let c = input.instance;
+    let (mut state, mut copy, mut size) = (std::ptr::null_mut(), std::ptr::null_mut(), 0);
+    let mut bytes = Vec::new();
+    let mut buffer = |size: usize| {
+        bytes.resize(size, 0u8);
+        bytes.as_mut_ptr()
+    };
+    // SAFETY: `c` is live and of its standard; `state` and `copy` are valid slots, filled by the
+    // calls before they are passed on; the buffer holds `size` bytes.
+    let statuses = unsafe {
+        match input.standard {
+            Standard::Fmi2 => [
+                fmi2GetFMUstate(c, &mut state),
+                fmi2SerializedFMUstateSize(c, state, &mut size),
+                fmi2SerializeFMUstate(c, state, buffer(size).cast(), size),
+                fmi2DeSerializeFMUstate(c, bytes.as_ptr().cast(), size, &mut copy),
+                fmi2FreeFMUstate(c, &mut copy),
+                fmi2FreeFMUstate(c, &mut state),
+            ],
+            Standard::Fmi3 => [
+                fmi3GetFMUState(c, &mut state),
+                fmi3SerializedFMUStateSize(c, state, &mut size),
+                fmi3SerializeFMUState(c, state, buffer(size), size),
+                fmi3DeserializeFMUState(c, bytes.as_ptr(), size, &mut copy),
+                fmi3FreeFMUState(c, &mut copy),
+                fmi3FreeFMUState(c, &mut state),
+            ],
+        }
+    };
+    assert_eq!(
+        statuses, [0; 6],
+        "a state this FMU took: get, size, serialize, deserialize, free, free"
+    );
+}
+
+/// Every variable reads as a finite number (fmi2GetReal, fmi3GetFloat64), or the read is
+/// refused (a variable of another type, a state that allows no read).
+///
+/// # Safety
+/// `input.instance` is a live instance of `input.standard`.
+unsafe fn every_real_finite_or_refused(input: &Input) {
     let c: *mut c_void = input.instance;
     for v in input.info.variables {
-        let mut value = f64::NAN;
+        let (vr, mut value) = (v.value_reference, f64::NAN);
         // SAFETY: `c` is live; one reference, one value.
-        let status = unsafe { fmi3GetFloat64(c, &v.value_reference, 1, &mut value, 1) };
-        if harness::assert_status(status) == fmi3OK {
-            assert!(value.is_finite(), "{} = {value} with fmi3OK", v.name);
+        let status = unsafe {
+            match input.standard {
+                Standard::Fmi2 => fmi2GetReal(c, &vr, 1, &mut value),
+                Standard::Fmi3 => fmi3GetFloat64(c, &vr, 1, &mut value, 1),
+            }
+        };
+        if harness::assert_status(status) == 0 {
+            assert!(value.is_finite(), "{} = {value} with OK", v.name);
         }
     }
 }
