@@ -801,6 +801,24 @@ fmu_state! {
     fmi3DeserializeFMUState(instance: fmi3Instance, serializedState: *const fmi3Byte, size: usize, FMUState: *mut fmi3FMUState) => deserialize_fmu_state;
 }
 
+/// TEST-ONLY (cargo feature `panic-probe`, never in an exported FMU): panics inside the guard
+/// every FMI 3.0 function runs in, so that a test can show the panic is caught and answered with
+/// `fmi3Error` and a log message on every platform (tests/python/test_win64.py, under wine), as
+/// FMI 2.0's `pendulumTestPanic` shows for the FMI 2.0 guard.
+///
+/// # Safety
+/// The FMI 3.0 contract (see the [module documentation](self)).
+#[cfg(feature = "panic-probe")]
+#[no_mangle]
+pub unsafe extern "C" fn pendulumTestPanic3(instance: fmi3Instance) -> fmi3Status {
+    // SAFETY: the FMI contract (module documentation): `instance` is NULL or a live instance.
+    unsafe {
+        with_instance(instance, "pendulumTestPanic3", |_| {
+            panic!("pendulumTestPanic3")
+        })
+    }
+}
+
 /// The arrays of fmi3GetDirectionalDerivative and fmi3GetAdjointDerivative: `seed` holds
 /// `n_seed` values, `sensitivity` `n_sensitivity`, which must be the lengths `expected`.
 ///

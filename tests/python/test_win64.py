@@ -375,9 +375,12 @@ def test_simulate_exe_runs_a_foreign_fmi3_fmu_as_the_linux64_master(case, counte
         assert "the FMU terminated the simulation at t = 0.625" in runs[2].stderr, runs[2].stderr
 
 
-def test_a_panic_inside_the_win64_dll_is_caught_under_wine(unpacked_closed_loop, windows_bin, wine, tmp_path):
+@pytest.mark.parametrize("flag, probe_name", [("--panic", "panic"), ("--panic3", "panic3")])
+def test_a_panic_inside_the_win64_dll_is_caught_under_wine(flag, probe_name, unpacked_closed_loop, windows_bin, wine,
+                                                           tmp_path):
     """The panic guard at the C boundary needs unwinding to work on Windows: a test-only build of
-    the DLL (cargo feature panic-probe, never exported) panics inside the guard."""
+    the DLL (cargo feature panic-probe, never exported) panics inside the guard, FMI 2.0's
+    (pendulumTestPanic) and FMI 3.0's (pendulumTestPanic3; the FMI 3.0 FMU ships the same DLL)."""
     folder, guid = unpacked_closed_loop
     build = subprocess.run(["bash", REPO_ROOT / "scripts" / "build-fmu-library.sh", "win64-panic-probe"],
                            capture_output=True, text=True, timeout=1800)
@@ -385,12 +388,14 @@ def test_a_panic_inside_the_win64_dll_is_caught_under_wine(unpacked_closed_loop,
     probe = tmp_path / "InvertedPendulumLqr.dll"
     shutil.copy(build.stdout.strip().splitlines()[-1], probe)
     run = wine(windows_bin / "fmi_master.exe", windows_path(probe), guid,
-               "file:///" + windows_path(folder / "resources").replace("\\", "/"), "--panic")
-    # fmi2Error (3), the panic's message through the logger, the instance refusing further steps.
-    assert run.stdout.strip() == "panic status=3 logged=yes do_step_after=3", run.stdout + run.stderr
-    with zipfile.ZipFile(fmu_path("InvertedPendulumLqr")) as z:
-        shipped = z.read("binaries/win64/InvertedPendulumLqr.dll")
-    assert b"pendulumTestPanic" not in shipped
+               "file:///" + windows_path(folder / "resources").replace("\\", "/"), flag)
+    # fmi2Error / fmi3Error (3), the panic's message through the logger, the instance refusing
+    # further steps.
+    assert run.stdout.strip() == f"{probe_name} status=3 logged=yes do_step_after=3", run.stdout + run.stderr
+    for standard, (_, windows) in PLATFORMS.items():
+        with zipfile.ZipFile(fmu_path("InvertedPendulumLqr", standard)) as z:
+            shipped = z.read(f"binaries/{windows}/InvertedPendulumLqr.dll")
+        assert b"pendulumTestPanic" not in shipped, standard
 
 
 def test_a_win64_only_export_is_refused_by_the_linux_master_naming_the_platforms_it_has(tmp_path):

@@ -3,12 +3,15 @@
  * (dlopen/dlsym). tests/python/test_win64.py runs both on the same FMU and compares their output,
  * which prints every double as its 64 bits in hex, so equal output means bit-identical results.
  *
- * Usage: fmi_master LIBRARY GUID RESOURCE_URI [--panic]
+ * Usage: fmi_master LIBRARY GUID RESOURCE_URI [--panic | --panic3]
  * (LIBRARY: binaries/<platform>/InvertedPendulumLqr.{dll,so} of the unpacked FMU. --panic: LIBRARY
- * is the test-only build with pendulumTestPanic; only the panic is run.)
+ * is the test-only build with pendulumTestPanic; only the panic is run. --panic3: the same through
+ * FMI 3.0 (pendulumTestPanic3, on an fmi3InstantiateCoSimulation instance; GUID is the
+ * instantiation token, the same string).)
  */
 #include <math.h>
 #include <stdarg.h>
+#include <stdbool.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -49,6 +52,20 @@ typedef fmi2Status (*DoStep)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
 typedef fmi2Status (*RealStatus)(fmi2Component, fmi2StatusKind, fmi2Real *);
 typedef fmi2Status (*BooleanStatus)(fmi2Component, fmi2StatusKind, fmi2Boolean *);
 typedef fmi2Status (*DeSerialize)(fmi2Component, const char *, size_t, fmi2FMUstate *);
+
+/* The FMI 3.0 C types of the FMI 3.0 panic probe (fmi3PlatformTypes.h, fmi3FunctionTypes.h):
+ * fmi3Boolean is C's bool, fmi3Status an int-sized enum, the logger has no format. */
+typedef void *fmi3Instance;
+typedef int fmi3Status;
+typedef void (*LogMessage3)(void *, fmi3Status, const char *, const char *);
+typedef fmi3Instance (*Instantiate3)(const char *, const char *, const char *, bool, bool, bool,
+                                     bool, const unsigned int *, size_t, void *, LogMessage3,
+                                     void *);
+typedef fmi3Status (*EnterInitialization3)(fmi3Instance, bool, double, double, bool, double);
+typedef fmi3Status (*Simple3)(fmi3Instance);
+typedef fmi3Status (*DoStep3)(fmi3Instance, double, double, bool, bool *, bool *, bool *,
+                              double *);
+typedef void (*FreeInstance3)(fmi3Instance);
 
 static struct {
     Instantiate instantiate;
@@ -207,10 +224,43 @@ static void panic_caught(void *library) {
     api.free_instance(c);
 }
 
+static void logger3(void *env, fmi3Status status, const char *category, const char *message) {
+    (void)env, (void)status, (void)category;
+    snprintf(last_message, sizeof last_message, "%s", message);
+    messages++;
+}
+
+/* panic_caught through FMI 3.0: an FMI 3.0 Co-Simulation instance in Step Mode, its guard. */
+static void panic3_caught(void *library) {
+    Instantiate3 instantiate = (Instantiate3)symbol(library, "fmi3InstantiateCoSimulation");
+    EnterInitialization3 enter_init =
+        (EnterInitialization3)symbol(library, "fmi3EnterInitializationMode");
+    Simple3 exit_init = (Simple3)symbol(library, "fmi3ExitInitializationMode");
+    Simple3 probe = (Simple3)symbol(library, "pendulumTestPanic3");
+    DoStep3 do_step = (DoStep3)symbol(library, "fmi3DoStep");
+    FreeInstance3 free_instance = (FreeInstance3)symbol(library, "fmi3FreeInstance");
+    bool event, terminate, early;
+    double last;
+    fmi3Status status;
+    fmi3Instance c = instantiate("panic3", guid, NULL, false, false, false, false, NULL, 0, NULL,
+                                 logger3, NULL);
+    if (!c || enter_init(c, false, 0.0, 0.0, false, 0.0) != 0 || exit_init(c) != 0) {
+        fprintf(stderr, "cannot initialize panic3: %s\n", last_message);
+        exit(2);
+    }
+    messages = 0;
+    status = probe(c);
+    printf("panic3 status=%d logged=%s", status,
+           messages > 0 && strstr(last_message, "pendulumTestPanic3") ? "yes" : "no");
+    printf(" do_step_after=%d\n", do_step(c, 0.0, 0.01, true, &event, &terminate, &early, &last));
+    free_instance(c);
+}
+
 int main(int argc, char **argv) {
     void *library;
-    if (argc != 4 && !(argc == 5 && strcmp(argv[4], "--panic") == 0)) {
-        fprintf(stderr, "usage: %s LIBRARY GUID RESOURCE_URI [--panic]\n", argv[0]);
+    if (argc != 4 &&
+        !(argc == 5 && (strcmp(argv[4], "--panic") == 0 || strcmp(argv[4], "--panic3") == 0))) {
+        fprintf(stderr, "usage: %s LIBRARY GUID RESOURCE_URI [--panic | --panic3]\n", argv[0]);
         return 2;
     }
     guid = argv[2];
@@ -233,6 +283,10 @@ int main(int argc, char **argv) {
     api.get_boolean_status = (BooleanStatus)symbol(library, "fmi2GetBooleanStatus");
     api.deserialize = (DeSerialize)symbol(library, "fmi2DeSerializeFMUstate");
 
+    if (argc == 5 && strcmp(argv[4], "--panic3") == 0) {
+        panic3_caught(library);
+        return 0;
+    }
     if (argc == 5) {
         panic_caught(library);
         return 0;
