@@ -247,17 +247,19 @@ def test_the_c_master_gives_the_same_output_under_qemu(aarch64_library, c_progra
     assert aarch64.stdout == x86.stdout
 
 
-def test_a_panic_inside_the_aarch64_library_is_caught_under_qemu(c_programs, qemu, tmp_path):
+@pytest.mark.parametrize("flag, probe_name", [("--panic", "panic"), ("--panic3", "panic3")])
+def test_a_panic_inside_the_aarch64_library_is_caught_under_qemu(flag, probe_name, c_programs, qemu, tmp_path):
     """The panic guard at the C boundary needs unwinding on aarch64 too (std from source with
     panic_unwind, zig's unwinder): a test-only build (cargo feature panic-probe, never shipped)
-    panics inside the guard; the importer's process must live on."""
+    panics inside the guard, FMI 2.0's and FMI 3.0's; the importer's process must live on."""
     probe = built("aarch64-linux-panic-probe")
     _, guid, resources = unpacked("InvertedPendulumLqr", tmp_path)
     _, arm = c_programs["fmi_master"]
-    run = qemu(arm, probe, guid, resources, "--panic")
+    run = qemu(arm, probe, guid, resources, flag)
     assert run.returncode == 0, run.stderr
-    # fmi2Error (3), the panic's message through the logger, the instance refusing further steps.
-    assert run.stdout.strip() == "panic status=3 logged=yes do_step_after=3", run.stdout + run.stderr
+    # fmi2Error / fmi3Error (3), the panic's message through the logger, the instance refusing
+    # further steps.
+    assert run.stdout.strip() == f"{probe_name} status=3 logged=yes do_step_after=3", run.stdout + run.stderr
 
 
 # ------------------------------------------------------------------ the CLI under qemu
