@@ -662,3 +662,68 @@ fn every_model_exchange_function_in_every_state_answers_as_the_standard_table_sa
         );
     }
 }
+
+/// The two capabilities this FMU does not declare are refused in every state, but for two
+/// reasons: where the standard's table allows the call, for the capability itself (its message
+/// says which attribute is false); where it does not, for the state. The states are the table's
+/// (FMI 2.0, 4.2.4): fmi2SetRealInputDerivatives in Instantiated, Initialization Mode and Step
+/// Complete; fmi2GetRealOutputDerivatives in Step Complete, Step Failed, Terminated and Error.
+#[test]
+fn an_undeclared_capability_is_refused_for_itself_in_the_states_the_table_allows_it() {
+    let derivative_calls: [(&str, &[S], &str, Call); 2] = [
+        (
+            "fmi2SetRealInputDerivatives",
+            &[Instantiated, InitializationMode, StepComplete],
+            "canInterpolateInputs = false",
+            |f| {
+                // SAFETY: one reference, one order, one value.
+                unsafe {
+                    (f.api.fmi2SetRealInputDerivatives)(
+                        f.c,
+                        [f.model.vr("x_ref")].as_ptr(),
+                        1,
+                        [1].as_ptr(),
+                        [0.0].as_ptr(),
+                    )
+                }
+            },
+        ),
+        (
+            "fmi2GetRealOutputDerivatives",
+            &[StepComplete, StepFailed, Terminated, Error],
+            "maxOutputDerivativeOrder = 0",
+            |f| {
+                let mut out = [0.0];
+                // SAFETY: one reference, one order, one writable value.
+                unsafe {
+                    (f.api.fmi2GetRealOutputDerivatives)(
+                        f.c,
+                        [f.model.vr("F")].as_ptr(),
+                        1,
+                        [1].as_ptr(),
+                        out.as_mut_ptr(),
+                    )
+                }
+            },
+        ),
+    ];
+    for (function, allowed, capability, call) in derivative_calls {
+        for &state in ALL {
+            let fmu = instance_in(state);
+            assert_eq!(call(&fmu), fmi2Error, "{function} in {state:?}");
+            let errors = fmu.records_with(fmi2Error);
+            let said = |what: &str| errors.iter().any(|r| r.message.contains(what));
+            if allowed.contains(&state) {
+                assert!(
+                    said(capability) && !said("not allowed in state"),
+                    "{function} in {state:?} must be refused for {capability}: {errors:?}"
+                );
+            } else {
+                assert!(
+                    said("not allowed in state") && !said(capability),
+                    "{function} in {state:?} must be refused for the state: {errors:?}"
+                );
+            }
+        }
+    }
+}
