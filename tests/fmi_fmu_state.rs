@@ -792,3 +792,17 @@ fn every_committed_fuzz_seed_names_a_current_model() {
         }
     }
 }
+
+/// The plant (InvertedPendulum) has no state beyond its variables: its step is a function of
+/// them, so its FMU state is its values, in value-reference order, and nothing more (a hidden
+/// number would make every saved plant state longer, and a state saved by one build refused by
+/// the other). The controllers add their one-warning flag, the swing-up models the held part of
+/// the law; those are checked by the restores above.
+#[test]
+fn the_plants_fmu_state_is_its_values_and_nothing_more() {
+    let factory = pendulum_fmu::models::find("InvertedPendulum").expect("the plant");
+    let plant = (factory.create)();
+    let values = plant.values().to_vec();
+    assert_eq!(plant.save_state(), values);
+    assert_eq!(plant.state_len(), values.len());
+}

@@ -95,3 +95,63 @@ fn the_call_trace_names_variables_beside_their_value_references() {
     ));
     expect("fmi2SetupExperiment(startTime = 0, stopTimeDefined = 0, stopTime = 0)".into());
 }
+
+/// Each status a message is logged with has its own category, one the model description's
+/// LogCategories declares (FMI 2.0, 2.2.4: the categories an importer can switch with
+/// fmi2SetDebugLogging); the call trace (status OK) is `logCalls`. No call logs fmi2Fatal
+/// today, so this asks the logger's mapping itself.
+#[test]
+fn each_status_is_logged_under_its_own_declared_category() {
+    use pendulum_fmu::fmi::logger::category_of;
+    let expected = [
+        (fmi2OK, "logCalls"),
+        (fmi2Warning, "logStatusWarning"),
+        (fmi2Discard, "logStatusDiscard"),
+        (fmi2Error, "logStatusError"),
+        (fmi2Fatal, "logStatusFatal"),
+    ];
+    for (status, category) in expected {
+        assert_eq!(category_of(status), category, "the category of status {status}");
+        for model in MODELS {
+            let declared = model.log_categories();
+            assert!(
+                declared.iter().any(|c| c == category),
+                "{model:?} does not declare {category}: {declared:?}"
+            );
+        }
+    }
+}
+
+/// The valid range says "Real references" for a model with no Integer or Boolean variable (its
+/// only numbers are Reals) and "references" alone for one that has them (the range is of every
+/// type): the swing-up models have the Integer `mode`, the others only Reals.
+#[test]
+fn the_valid_range_says_real_only_for_a_model_without_integers_or_booleans() {
+    let mut seen = (false, false);
+    for model in MODELS {
+        let variables = model.variables();
+        let discrete = variables
+            .iter()
+            .any(|v| matches!(v.var_type, VarType::Integer | VarType::Boolean));
+        let n = variables.len() as u32;
+        let fmu = Fmu::new(model);
+        assert_eq!(fmu.setup(0.0, None), fmi2OK);
+        assert_eq!(fmu.enter_init(), fmi2OK);
+        assert_eq!(fmu.get_reals(&[n]).0, fmi2Error, "{model:?}");
+        let log = messages(&fmu);
+        let says = |what: &str| log.iter().any(|m| m.contains(what));
+        let range = format!("references 0 to {})", n - 1);
+        assert!(says(&range), "{model:?}: {log:?}");
+        assert_eq!(
+            says(&format!("has Real {range}")),
+            !discrete,
+            "{model:?} (Integer or Boolean variables: {discrete}): {log:?}"
+        );
+        if discrete {
+            seen.0 = true;
+        } else {
+            seen.1 = true;
+        }
+    }
+    assert_eq!(seen, (true, true), "models with and without discrete variables");
+}
