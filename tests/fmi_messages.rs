@@ -111,7 +111,11 @@ fn each_status_is_logged_under_its_own_declared_category() {
         (fmi2Fatal, "logStatusFatal"),
     ];
     for (status, category) in expected {
-        assert_eq!(category_of(status), category, "the category of status {status}");
+        assert_eq!(
+            category_of(status),
+            category,
+            "the category of status {status}"
+        );
         for model in MODELS {
             let declared = model.log_categories();
             assert!(
@@ -153,5 +157,9 @@ fn the_valid_range_says_real_only_for_a_model_without_integers_or_booleans() {
             seen.1 = true;
         }
     }
-    assert_eq!(seen, (true, true), "models with and without discrete variables");
+    assert_eq!(
+        seen,
+        (true, true),
+        "models with and without discrete variables"
+    );
 }
