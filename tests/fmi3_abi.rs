@@ -710,3 +710,53 @@ fn a_getter_in_instantiated_answers_the_start_or_the_value_set() {
     assert_eq!(status, fmi3OK, "{:?}", fmu.log.messages());
     assert!(mode[0] == 0 || mode[0] == 1, "{mode:?}");
 }
+
+/// Each standard's functions refuse an instance of the other (each has its own state machine):
+/// an error status, the reason through the instance's own logger, and the instance unharmed.
+#[test]
+fn a_function_of_one_standard_refuses_an_instance_of_the_other() {
+    let model = Model::InvertedPendulumLqr;
+    let fmu3 = Fmu3::co_simulation(model);
+    fmu3.init(0.0, None);
+    let fmu2 = Fmu::new(model);
+    assert_eq!(fmu2.setup(0.0, None), common::fmi2OK);
+    assert_eq!(fmu2.enter_init(), common::fmi2OK);
+    assert_eq!(fmu2.exit_init(), common::fmi2OK);
+    let (mut event, mut terminate, mut early, mut last) = (false, false, false, 0.0);
+    // SAFETY: live instances (of the other standard: that is the point) and valid out-pointers.
+    let (status2, status3) = unsafe {
+        (
+            (fmu2.api.fmi2DoStep)(fmu3.c, 0.0, 0.1, common::fmi2True),
+            (fmu3.api.fmi3DoStep)(
+                fmu2.c,
+                0.0,
+                0.1,
+                false,
+                &mut event,
+                &mut terminate,
+                &mut early,
+                &mut last,
+            ),
+        )
+    };
+    assert_eq!(
+        status2,
+        common::fmi2Error,
+        "fmi2DoStep of an FMI 3.0 instance"
+    );
+    assert_eq!(status3, fmi3Error, "fmi3DoStep of an FMI 2.0 instance");
+    assert!(
+        fmu3.logged(
+            "fmi2DoStep: an FMI 2.0 function called with an instance created by FMI 3.0's instantiate function"
+        ),
+        "{:?}",
+        fmu3.log.messages()
+    );
+    let messages2: Vec<String> = fmu2.log.records().into_iter().map(|r| r.message).collect();
+    assert!(
+        messages2.iter().any(|m| m.contains(
+            "fmi3DoStep: an FMI 3.0 function called with an instance created by FMI 2.0's instantiate function"
+        )),
+        "{messages2:?}"
+    );
+}
