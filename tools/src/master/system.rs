@@ -550,8 +550,12 @@ fn do_step(inst: &Instance, t: f64, h: f64) -> Result<(), StepFailure> {
     };
     let outcome = inst.do_step(t, h);
     let standard = inst.standard();
-    let call = format!("{}DoStep(t = {t}, h = {h})", standard.prefix());
-    let said = || call_error(&inst.name, &call, outcome.status, standard, &outcome.log);
+    // The call's text only when something is said about it (formatting it every step cost a
+    // quarter of the master's own time per step: BENCHMARKS.md, row 7).
+    let said = || {
+        let call = format!("{}DoStep(t = {t}, h = {h})", standard.prefix());
+        call_error(&inst.name, &call, outcome.status, standard, &outcome.log)
+    };
     if !matches!(
         outcome.status,
         Status::Ok | Status::Warning | Status::Discard
