@@ -71,6 +71,14 @@ pub fn solve_care(problem: &LqrProblem) -> Result<Matrix4<f64>, RiccatiError> {
 /// when the residual reaches the rounding level or no longer improves, and the best iterate is
 /// verified.
 pub fn solve_care_verified(problem: &LqrProblem) -> Result<CareSolution, RiccatiError> {
+    solve_care_within(problem, MAX_NEWTON_ITERATIONS)
+}
+
+/// [`solve_care_verified`] with at most `max_iterations` Newton steps (Lyapunov solves).
+fn solve_care_within(
+    problem: &LqrProblem,
+    max_iterations: usize,
+) -> Result<CareSolution, RiccatiError> {
     problem.check()?;
     let k0 = bass_stabilising_gain(problem)?;
     let a0 = problem.a - problem.b * k0;
@@ -85,7 +93,7 @@ pub fn solve_care_verified(problem: &LqrProblem) -> Result<CareSolution, Riccati
     let mut steps_without_progress = 0;
     // Far from the solution the normalised residual need not decrease (P shrinks from a large
     // first iterate), so stagnation only ends the loop once the residual is acceptable.
-    while iterations < MAX_NEWTON_ITERATIONS
+    while iterations < max_iterations
         && best.1 > 0.0
         && !(best.1 <= CARE_RESIDUAL_LIMIT && steps_without_progress >= 3)
     {
@@ -230,6 +238,31 @@ mod tests {
         }
         assert!(solution.max_closed_loop_real_part <= 1e-6);
         assert!(solution.iterations > 5 && solution.iterations < MAX_NEWTON_ITERATIONS);
+    }
+
+    /// The Newton loop takes exactly the steps it is allowed: on example 4 every step from the
+    /// third on lowers the residual (measured: 8.15 at step 3, 0.70 at step 8), so the best
+    /// iterate is the last and a run capped at `n` steps reports iterate `n`, not converged.
+    #[test]
+    fn newton_takes_at_most_the_steps_it_is_allowed() {
+        let problem = cart_pole_problem(&CartPole::PAPER, [1.0; 4], 1.0);
+        let mut last = f64::INFINITY;
+        for n in 3..=8 {
+            match solve_care_within(&problem, n) {
+                Err(RiccatiError::NoConvergence {
+                    iterations,
+                    residual,
+                }) => {
+                    assert_eq!(iterations, n);
+                    assert!(
+                        residual < last && residual > CARE_RESIDUAL_LIMIT,
+                        "{residual}"
+                    );
+                    last = residual;
+                }
+                other => panic!("{n} steps: {other:?}"),
+            }
+        }
     }
 
     #[test]

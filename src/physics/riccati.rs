@@ -216,4 +216,26 @@ pub(super) mod tests {
         .to_string()
         .contains("r must be"));
     }
+
+    /// Q's symmetry is judged relative to its size: a large Q whose off-diagonal pair differs
+    /// in the last bits (as a Q formed by products would) is accepted, one that differs by more
+    /// than rounding is not, whatever its size.
+    #[test]
+    fn q_symmetric_to_rounding_is_accepted_at_any_scale() {
+        let good = cart_pole_problem(&CartPole::PAPER, [1.0; 4], 1.0);
+        for scale in [1e-6, 1.0, 1e6] {
+            let mut q = Matrix4::identity() * scale;
+            q[(0, 1)] = 0.5 * scale;
+            q[(1, 0)] = 0.5 * scale * (1.0 + 4.0 * f64::EPSILON);
+            assert_eq!(LqrProblem { q, ..good }.check(), Ok(()), "scale {scale}");
+            q[(1, 0)] = 0.5 * scale * (1.0 + 1e-9);
+            assert_eq!(
+                LqrProblem { q, ..good }.check(),
+                Err(RiccatiError::InvalidInput {
+                    reason: "Q must be symmetric"
+                }),
+                "scale {scale}"
+            );
+        }
+    }
 }
