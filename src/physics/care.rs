@@ -50,6 +50,8 @@ pub struct CareSolution {
     pub p: Matrix4<f64>,
     /// Newton steps (Lyapunov solves) that produced `p`.
     pub iterations: usize,
+    /// Newton steps taken in all: `iterations` and those after it that did not improve on `p`.
+    pub steps: usize,
     /// `care_residual(problem, p)`.
     pub residual: f64,
     /// Largest real part of the eigenvalues of `A - B R^-1 B' P`.
@@ -119,6 +121,7 @@ fn solve_care_within(
             break;
         }
     }
+    let steps = iterations;
     let (p, residual, iterations) = best;
     if residual.is_nan() || residual > CARE_RESIDUAL_LIMIT {
         return Err(RiccatiError::NoConvergence {
@@ -136,6 +139,7 @@ fn solve_care_within(
     Ok(CareSolution {
         p,
         iterations,
+        steps,
         residual,
         max_closed_loop_real_part: max_real_part,
     })
@@ -263,6 +267,30 @@ mod tests {
                 other => panic!("{n} steps: {other:?}"),
             }
         }
+    }
+
+    /// How Newton stops, measured on the paper's plant: example 4 converges quadratically and
+    /// stops at the step that reaches the rounding level (step 14: 3.6e-8 -> 4.0e-15), which is
+    /// its best; example 3's undetectable mode makes it converge linearly (the residual falls by
+    /// about 1/4 a step down to 3.4e-16 at step 35), never by a quadratic step to the rounding
+    /// level, so it stops after three steps without a quarter's progress (36 to 38 repeat that
+    /// residual), keeping the first of the equal iterates.
+    #[test]
+    fn newton_stops_at_the_rounding_level_or_three_steps_after_its_last_progress() {
+        let quadratic = cart_pole_problem(&CartPole::PAPER, [1.0; 4], 1.0);
+        let solution = solve_care_verified(&quadratic).expect("example 4 has a solution");
+        assert!(solution.residual <= CARE_ROUNDING_FLOOR, "{solution:?}");
+        assert_eq!(solution.steps, solution.iterations, "{solution:?}");
+        assert!(
+            solve_care_within(&quadratic, solution.steps - 1).is_err(),
+            "one step fewer must not have converged"
+        );
+        let linear = cart_pole_problem(&CartPole::PAPER, [0.0, 1.0, 1.0, 1.0], 1.0);
+        let solution = solve_care_verified(&linear).expect("example 3 has a solution");
+        assert!(solution.residual <= CARE_RESIDUAL_LIMIT, "{solution:?}");
+        assert_eq!(solution.steps, solution.iterations + 3, "{solution:?}");
+        let fewer = solve_care_within(&linear, solution.iterations).expect("converged");
+        assert_eq!((fewer.p, fewer.steps), (solution.p, solution.iterations));
     }
 
     #[test]
