@@ -129,13 +129,7 @@ fn solve_care_within(
             residual,
         });
     }
-    let closed_loop = problem.closed_loop(&p);
-    let max_real_part = spectral_abscissa(&closed_loop).ok_or(RiccatiError::NonFinite {
-        stage: "the closed-loop eigenvalues",
-    })?;
-    if max_real_part > CLOSED_LOOP_TOLERANCE * closed_loop.norm().max(1.0) {
-        return Err(RiccatiError::UnstableClosedLoop { max_real_part });
-    }
+    let max_real_part = closed_loop_stability(problem, &p)?;
     Ok(CareSolution {
         p,
         iterations,
@@ -143,6 +137,20 @@ fn solve_care_within(
         residual,
         max_closed_loop_real_part: max_real_part,
     })
+}
+
+/// The largest real part of the eigenvalues of `A - G P`, if it is at most
+/// [`CLOSED_LOOP_TOLERANCE`] times `max(1, ||A - G P||_F)`: a converged `P` may still be a
+/// solution of the equation that does not stabilise (on a numerically ill-conditioned problem).
+fn closed_loop_stability(problem: &LqrProblem, p: &Matrix4<f64>) -> Result<f64, RiccatiError> {
+    let closed_loop = problem.closed_loop(p);
+    let max_real_part = spectral_abscissa(&closed_loop).ok_or(RiccatiError::NonFinite {
+        stage: "the closed-loop eigenvalues",
+    })?;
+    if max_real_part > CLOSED_LOOP_TOLERANCE * closed_loop.norm().max(1.0) {
+        return Err(RiccatiError::UnstableClosedLoop { max_real_part });
+    }
+    Ok(max_real_part)
 }
 
 /// Bass's method: with `β > ρ(A)`, `A + βI` is anti-stable and `(A + βI) Z + Z (A + βI)' = 2 B B'`
@@ -291,6 +299,87 @@ mod tests {
         assert_eq!(solution.steps, solution.iterations + 3, "{solution:?}");
         let fewer = solve_care_within(&linear, solution.iterations).expect("converged");
         assert_eq!((fewer.p, fewer.steps), (solution.p, solution.iterations));
+    }
+
+    /// The closed-loop check is relative to the closed loop's size: without input the closed
+    /// loop is A = s diag(e, -1, -2, -3) (norm 3.74 s at s = 100, so the tolerance is 3.74e-4),
+    /// whatever P; a mode at +1e-4 passes as marginal, one at +1e-3 is refused, and so is the
+    /// equation's unstabilising solution P = 0 of Q = 0 on the cart-pole (+5.64).
+    #[test]
+    fn the_closed_loop_is_judged_stable_relative_to_its_size() {
+        let s = 100.0;
+        for (e, stable) in [(1e-6, true), (1e-5, false)] {
+            let problem = LqrProblem {
+                a: Matrix4::from_diagonal(&Vector4::new(e, -1.0, -2.0, -3.0)) * s,
+                b: Vector4::zeros(),
+                q: Matrix4::identity(),
+                r: 1.0,
+            };
+            let result = closed_loop_stability(&problem, &Matrix4::identity());
+            if stable {
+                assert_eq!(result, Ok(e * s));
+            } else {
+                assert_eq!(
+                    result,
+                    Err(RiccatiError::UnstableClosedLoop {
+                        max_real_part: e * s
+                    })
+                );
+            }
+        }
+        let problem = cart_pole_problem(&CartPole::PAPER, [0.0; 4], 1.0);
+        assert_eq!(care_residual(&problem, &Matrix4::zeros()), 0.0);
+        match closed_loop_stability(&problem, &Matrix4::zeros()) {
+            Err(RiccatiError::UnstableClosedLoop { max_real_part }) => {
+                assert!((max_real_part - 5.640761).abs() < 1e-5, "{max_real_part}")
+            }
+            other => panic!("P = 0 does not stabilise: {other:?}"),
+        }
+    }
+
+    /// Bass's gain for a controllable pair puts every closed-loop eigenvalue on `Re = -β`: with
+    /// `M = A + βI`, `MZ + ZM' = 2BB'` gives `A - BB'Z^-1 = X/2 - βI` with
+    /// `X = (MZ - ZM')Z^-1`, similar to the skew-symmetric `Z^-1/2 (MZ - ZM') Z^-1/2`, whose
+    /// eigenvalues are imaginary. `β = 1.5 ρ(A) + 0.01 ||A||_F` (8.78 for the paper's plant).
+    #[test]
+    fn bass_gain_places_the_closed_loop_on_minus_beta() {
+        for plant in [
+            CartPole::PAPER,
+            CartPole {
+                pivot_friction: 0.3,
+                cart_mass: 2.5,
+                ..CartPole::PAPER
+            },
+        ] {
+            let problem = cart_pole_problem(&plant, [1.0; 4], 1.0);
+            let radius = eigenvalues(&problem.a)
+                .expect("finite")
+                .iter()
+                .map(|z| z.norm())
+                .fold(0.0, f64::max);
+            let beta = 1.5 * radius + 0.01 * problem.a.norm();
+            let k = bass_stabilising_gain(&problem).expect("controllable");
+            for z in eigenvalues(&(problem.a - problem.b * k)).expect("finite") {
+                // Measured: 2e-12 (paper) and 2.2e-9 (the heavier cart with friction) relative.
+                assert!((z.re + beta).abs() < 1e-8 * beta, "{z} vs -{beta}");
+            }
+        }
+    }
+
+    /// A = 0 with one input: three modes stay at 0 whatever the gain (not stabilisable, reported
+    /// with real part 0), found by Bass's shift of 1 (the spectral radius and the norm are 0).
+    #[test]
+    fn a_zero_plant_is_not_stabilisable() {
+        let problem = LqrProblem {
+            a: Matrix4::zeros(),
+            b: Vector4::x(),
+            q: Matrix4::identity(),
+            r: 1.0,
+        };
+        assert_eq!(
+            solve_care(&problem),
+            Err(RiccatiError::NotStabilisable { max_real_part: 0.0 })
+        );
     }
 
     #[test]
