@@ -663,6 +663,62 @@ mod tests {
         }
     }
 
+    /// The same near the overflow threshold, where the bound decides: each term of the energy
+    /// (the kinetic ones and `m g l`, up to 0.99 f64::MAX each) finite and their sum either side
+    /// of f64::MAX, any sign of the cross term, upright, hanging or any angle.
+    #[test]
+    fn energy_is_finite_agrees_with_the_energy_where_the_terms_near_overflow() {
+        let mut random = Random(0x0b0a_4d11);
+        let (mut finite, mut overflowing) = (0, 0);
+        for _ in 0..100_000 {
+            let mut fraction = |r: &mut Random| {
+                if r.next(0.0, 1.0) < 0.2 {
+                    0.0
+                } else {
+                    r.next(0.01, 0.99)
+                }
+            };
+            let (a, c, d) = (
+                fraction(&mut random),
+                fraction(&mut random),
+                fraction(&mut random),
+            );
+            let pole_length = 10f64.powf(random.next(-2.0, 1.0));
+            let mut plant = CartPole {
+                cart_mass: 10f64.powf(random.next(-3.0, 3.0)),
+                pole_mass: 10f64.powf(random.next(-3.0, 3.0)),
+                pole_length,
+                pole_inertia: 0.0,
+                ..CartPole::PAPER
+            };
+            if d > 0.0 {
+                plant.pole_mass = d * f64::MAX / (plant.gravity * pole_length);
+            }
+            let s = plant.cart_mass + plant.pole_mass;
+            let j = plant.pivot_inertia();
+            let sign = |r: &mut Random| if r.next(0.0, 1.0) < 0.5 { -1.0 } else { 1.0 };
+            let x_dot = sign(&mut random) * (a * f64::MAX).sqrt() * (2.0 / s).sqrt();
+            let theta_dot = sign(&mut random) * (c * f64::MAX).sqrt() * (2.0 / j).sqrt();
+            let theta = match random.next(0.0, 3.0) as u32 {
+                0 => 0.0,
+                1 => std::f64::consts::PI,
+                _ => random.next(-10.0, 10.0),
+            };
+            let w = [0.0, x_dot, theta, theta_dot];
+            let exact = plant.energy(&w).is_finite();
+            assert_eq!(plant.energy_is_finite(&w), exact, "{plant:?} {w:?}");
+            if exact {
+                finite += 1;
+            } else {
+                overflowing += 1;
+            }
+        }
+        assert!(
+            finite > 10_000 && overflowing > 10_000,
+            "{finite} / {overflowing}"
+        );
+    }
+
     #[test]
     fn energy_is_finite_agrees_with_the_energy() {
         let mut random = Random(0x0e4e_4691);
