@@ -594,6 +594,47 @@ mod tests {
         assert!(finite > 5_000 && infinite > 5_000, "{finite} / {infinite}");
     }
 
+    /// The same where the bound decides, near overflow: a deviation `w - w_ref` of up to 2e308
+    /// made of a state and a reference of equal or opposite signs (the deviation is then far
+    /// from either one) in one component, the others small and nonzero, gains up to 30.
+    #[test]
+    fn control_is_finite_agrees_with_the_control_for_large_states_and_references() {
+        let table = GainSchedule::Table(GainTable::new(
+            0.0,
+            0.5,
+            vec![[1.0, -2.0, 30.0, -4.0], [0.5, -1.0, 0.5, 2.0]],
+        ));
+        let (mut finite, mut infinite) = (0, 0);
+        for i in 0..4 {
+            for exponent in 300..=308 {
+                for mantissa in [1.0, 1.5, 3.0, 7.0, 9.9] {
+                    let v = mantissa * 10f64.powi(exponent);
+                    if !v.is_finite() {
+                        continue;
+                    }
+                    for (w_i, ref_i) in [(v, -v), (-v, v), (v, v), (v, -0.01 * v), (v, 1.0)] {
+                        let (mut w, mut w_ref) = ([1.0; 4], [2.0; 4]);
+                        (w[i], w_ref[i]) = (w_i, ref_i);
+                        for t in [0.0, 0.25, 0.5] {
+                            let exact = table.control(t, &w, &w_ref).is_finite();
+                            assert_eq!(
+                                table.control_is_finite(t, &w, &w_ref),
+                                exact,
+                                "{w:?} {w_ref:?} at {t}"
+                            );
+                            if exact {
+                                finite += 1;
+                            } else {
+                                infinite += 1;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(finite > 100 && infinite > 100, "{finite} / {infinite}");
+    }
+
     #[test]
     fn the_gain_slope_is_that_of_the_interpolation() {
         let table = GainSchedule::Table(GainTable::new(
