@@ -366,6 +366,28 @@ mod tests {
         }
     }
 
+    /// A mode out of the input's reach that decays slower than rounding can resolve (real part
+    /// above `-1e-6 ||A||_F`, here -5e-6 against a threshold of -1.06e-5) counts as marginal: not
+    /// stabilisable. A faster one (-1e-4) is stabilisable, and the problem is solved.
+    #[test]
+    fn an_uncontrollable_mode_within_rounding_of_the_axis_is_not_stabilisable() {
+        for (rate, stabilisable) in [(-5e-6, false), (-1e-4, true)] {
+            let problem = LqrProblem {
+                a: Matrix4::from_diagonal(&Vector4::new(10.0, rate, -2.0, -3.0)),
+                b: Vector4::new(1.0, 0.0, 1.0, 1.0),
+                q: Matrix4::identity(),
+                r: 1.0,
+            };
+            match solve_care(&problem) {
+                Err(RiccatiError::NotStabilisable { max_real_part }) if !stabilisable => {
+                    assert!((max_real_part - rate).abs() < 1e-12, "{max_real_part}")
+                }
+                Ok(p) if stabilisable => assert!(care_residual(&problem, &p) < 1e-9),
+                other => panic!("rate {rate}: {other:?}"),
+            }
+        }
+    }
+
     /// A = 0 with one input: three modes stay at 0 whatever the gain (not stabilisable, reported
     /// with real part 0), found by Bass's shift of 1 (the spectral radius and the norm are 0).
     #[test]
