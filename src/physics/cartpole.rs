@@ -671,7 +671,7 @@ mod tests {
         let mut random = Random(0x0b0a_4d11);
         let (mut finite, mut overflowing) = (0, 0);
         for _ in 0..100_000 {
-            let mut fraction = |r: &mut Random| {
+            let fraction = |r: &mut Random| {
                 if r.next(0.0, 1.0) < 0.2 {
                     0.0
                 } else {
