@@ -499,6 +499,8 @@ mod tests {
             plant.horizontal_momentum(&[0.0, 2.0, 0.0, 1.0]),
             0.7 * 2.0 + 0.06
         );
+        let tilted = plant.horizontal_momentum(&[0.0, 2.0, 0.5, 3.0]);
+        assert!((tilted - (0.7 * 2.0 + 0.06 * 0.5f64.cos() * 3.0)).abs() < 1e-15);
     }
 
     #[test]

@@ -409,6 +409,20 @@ mod tests {
         assert_eq!(schedule.horizon_end(), None);
         let force = schedule.control(0.0, &[1.0, 1.0, 1.0, 1.0], &[0.0, 1.0, 0.5, 0.0]);
         assert_eq!(force, -(1.0 + 0.0 + 1.5 + 4.0));
+        // A reference in every component, each deviation of its own sign.
+        let w_ref = [0.25, 3.0, 0.5, -2.0];
+        let force = schedule.control(0.0, &[1.0, 1.0, 1.0, 1.0], &w_ref);
+        assert_eq!(force, -(0.75 - 4.0 + 1.5 + 12.0));
+        // The closed loop's force adds the disturbance to the law's.
+        let mut feedback = LqrFeedback {
+            schedule: &schedule,
+            w_ref,
+            disturbance: 0.125,
+        };
+        assert_eq!(
+            feedback.force(0.0, &[1.0, 1.0, 1.0, 1.0]),
+            -(0.75 - 4.0 + 1.5 + 12.0) + 0.125
+        );
     }
 
     #[test]
