@@ -571,6 +571,16 @@ mod tests {
         ));
         let constant = GainSchedule::Constant([-1.0, -1.9, -20.7, -3.9]);
         let nan = GainSchedule::Constant([f64::NAN, 0.0, 0.0, 0.0]);
+        // A NaN anywhere in a table makes its bound NaN: never the fast path.
+        let nan_table = GainSchedule::Table(GainTable::new(
+            0.0,
+            0.5,
+            vec![
+                [1.0, 2.0, 3.0, 4.0],
+                [1.0, f64::NAN, 3.0, 4.0],
+                [1.0, 2.0, 3.0, 4.0],
+            ],
+        ));
         let mut seed = 0x1234_5678_9abc_def1_u64;
         let mut next = move || {
             seed ^= seed << 13;
@@ -591,7 +601,7 @@ mod tests {
             let w = [magnitude(), magnitude(), magnitude(), magnitude()];
             let w_ref = [magnitude(), 0.0, 0.0, 0.0];
             let t = 1.2 * next();
-            for schedule in [&table, &constant, &nan] {
+            for schedule in [&table, &constant, &nan, &nan_table] {
                 let exact = schedule.control(t, &w, &w_ref).is_finite();
                 assert_eq!(
                     schedule.control_is_finite(t, &w, &w_ref),
