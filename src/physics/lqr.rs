@@ -402,6 +402,39 @@ mod tests {
         assert_eq!(single.gain_at(5.0), [1.0, 2.0, 3.0, 4.0]);
     }
 
+    /// `K = r^-1 B' P` for an input that acts on every state (the cart-pole's B has two zero
+    /// entries), against nalgebra's product; and an LQR error's source is the error inside.
+    #[test]
+    fn the_gain_is_b_transpose_p_over_r_for_any_input() {
+        let problem = LqrProblem {
+            a: Matrix4::identity(),
+            b: Vector4::new(1.0, -2.0, 3.0, -4.0),
+            q: Matrix4::identity(),
+            r: 4.0,
+        };
+        let p = Matrix4::from_fn(|i, j| 1.0 + (i * 4 + j) as f64 + (j * 4 + i) as f64);
+        let expected = (problem.b.transpose() * p) / problem.r;
+        let gain = gain_from_riccati(&problem, &p);
+        for j in 0..4 {
+            assert!(
+                (gain[j] - expected[j]).abs() <= 1e-15 * expected[j].abs(),
+                "{gain:?}"
+            );
+        }
+        let inner = RiccatiError::InvalidInput { reason: "test" };
+        let err = LqrError::from(inner.clone());
+        let source = std::error::Error::source(&err).map(|e| e.to_string());
+        assert_eq!(source, Some(inner.to_string()));
+        let inner = ParameterError {
+            parameter: "M",
+            rule: "> 0",
+            value: -1.0,
+        };
+        let source =
+            std::error::Error::source(&LqrError::from(inner.clone())).map(|e| e.to_string());
+        assert_eq!(source, Some(inner.to_string()));
+    }
+
     #[test]
     fn constant_schedule_and_control_sign() {
         let schedule = GainSchedule::Constant([1.0, 2.0, 3.0, 4.0]);
