@@ -493,11 +493,43 @@ mod tests {
         let k = intervals / 200;
         assert!(k > 1, "expected the coarse grid to be refined, got k = {k}");
         assert!((table.dt * k as f64 - 0.01).abs() < 1e-15);
+        // k is the fewest parts that bring step x rate to MAX_TABLE_STEP_TIMES_RATE.
+        let problem = design.problem(&CartPole::PAPER);
+        let rate = flow_rate_bound(&problem, &(problem.q * design.terminal_weight))
+            .max(hamiltonian_rate_bound(&problem));
+        assert!(
+            table.dt * rate <= MAX_TABLE_STEP_TIMES_RATE,
+            "{k} parts, rate {rate}"
+        );
+        assert!(
+            0.01 / (k - 1) as f64 * rate > MAX_TABLE_STEP_TIMES_RATE,
+            "{k} parts"
+        );
         assert!((schedule.horizon_end().unwrap_or(f64::NAN) - 7.0).abs() < 1e-12);
         // P(T) = Q gives K(T) = R^-1 B' Q.
         let b = CartPole::PAPER.linearise().1;
         assert_eq!(table.gains[intervals], [b[0], b[1], b[2], b[3]]);
         assert_eq!(schedule.gain_at(8.0), table.gains[intervals]);
+    }
+
+    /// The split stops at the table size limit: 5 intervals of h_riccati = 1 s for a closed
+    /// loop far too fast for them (q = 1e12, r = 1e-6) get floor((MAX_RICCATI_POINTS - 1) / 5)
+    /// parts each, the most that fit (n = 5 is where the limit's `- 1` matters: 10^7 / 5 is a
+    /// whole number).
+    #[test]
+    fn the_table_split_stops_at_the_size_limit() {
+        let design = LqrDesign {
+            q_diag: [1e12; 4],
+            r: 1e-6,
+            horizon: 5.0,
+            terminal_weight: 1.0,
+            h_riccati: 1.0,
+        };
+        let problem = design.problem(&CartPole::PAPER);
+        let p_terminal = problem.q * design.terminal_weight;
+        let intervals = table_intervals(&problem, &p_terminal, &design).expect("intervals");
+        assert_eq!(intervals, 5 * ((MAX_RICCATI_POINTS - 1) / 5));
+        assert!(intervals < MAX_RICCATI_POINTS);
     }
 
     #[test]
