@@ -665,9 +665,10 @@ mod tests {
         }
     }
 
-    /// The same near the overflow threshold, where the bound decides: each term of the energy
-    /// (the kinetic ones and `m g l`, up to 0.99 f64::MAX each) finite and their sum either side
-    /// of f64::MAX, any sign of the cross term, upright, hanging or any angle.
+    /// `energy_is_finite` against the energy near the overflow threshold, where the bound
+    /// decides: each term of the energy (the kinetic ones and `m g l`, up to 0.99 f64::MAX each)
+    /// finite and their sum either side of f64::MAX, any sign of the cross term, upright, hanging
+    /// or any angle.
     #[test]
     fn energy_is_finite_agrees_with_the_energy_where_the_terms_near_overflow() {
         let mut random = Random(0x0b0a_4d11);

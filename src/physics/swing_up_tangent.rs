@@ -179,6 +179,28 @@ mod tests {
         "F_max",
     ];
 
+    /// The tangent's clamp takes the branch `clamp_with_slope` takes: the bound (and its
+    /// derivative) strictly outside, the value (and its derivative) inside and on either bound.
+    #[test]
+    fn the_clamp_follows_the_value_inside_and_on_the_bounds() {
+        let bound = Dual::new(2.0, 5.0);
+        let cases = [
+            (Dual::new(3.0, 1.0), Dual::new(2.0, 5.0)),
+            (Dual::new(-3.0, 1.0), Dual::new(-2.0, -5.0)),
+            (Dual::new(2.0, 1.0), Dual::new(2.0, 1.0)),
+            (Dual::new(-2.0, 1.0), Dual::new(-2.0, 1.0)),
+            (Dual::new(0.5, 1.0), Dual::new(0.5, 1.0)),
+        ];
+        for (value, expected) in cases {
+            let clamped = clamp(value, bound);
+            assert_eq!(
+                (clamped.v, clamped.d),
+                (expected.v, expected.d),
+                "{value:?}"
+            );
+        }
+    }
+
     /// Every rate at once (a direction over every parameter, state, gain and reference), against
     /// a central difference of the law's force and energy along it, in both modes and with the
     /// saturation and the clamp active. Measured: 1.7e-9 relative at most (tolerance 1e-7).
