@@ -665,6 +665,25 @@ mod tests {
         }
     }
 
+    /// `energy_is_finite` equals the energy's finiteness for each case, and the cases have more
+    /// than 10 000 of each answer.
+    fn assert_energy_is_finite_agrees(cases: impl Iterator<Item = (CartPole, State)>) {
+        let (mut finite, mut overflowing) = (0, 0);
+        for (plant, w) in cases {
+            let exact = plant.energy(&w).is_finite();
+            assert_eq!(plant.energy_is_finite(&w), exact, "{plant:?} {w:?}");
+            if exact {
+                finite += 1;
+            } else {
+                overflowing += 1;
+            }
+        }
+        assert!(
+            finite > 10_000 && overflowing > 10_000,
+            "{finite} / {overflowing}"
+        );
+    }
+
     /// `energy_is_finite` against the energy near the overflow threshold, where the bound
     /// decides: each term of the energy (the kinetic ones and `m g l`, up to 0.99 f64::MAX each)
     /// finite and their sum either side of f64::MAX, any sign of the cross term, upright, hanging
@@ -672,8 +691,7 @@ mod tests {
     #[test]
     fn energy_is_finite_agrees_with_the_energy_where_the_terms_near_overflow() {
         let mut random = Random(0x0b0a_4d11);
-        let (mut finite, mut overflowing) = (0, 0);
-        for _ in 0..100_000 {
+        assert_energy_is_finite_agrees((0..100_000).map(|_| {
             let fraction = |r: &mut Random| {
                 if r.next(0.0, 1.0) < 0.2 {
                     0.0
@@ -708,25 +726,14 @@ mod tests {
                 _ => random.next(-10.0, 10.0),
             };
             let w = [0.0, x_dot, theta, theta_dot];
-            let exact = plant.energy(&w).is_finite();
-            assert_eq!(plant.energy_is_finite(&w), exact, "{plant:?} {w:?}");
-            if exact {
-                finite += 1;
-            } else {
-                overflowing += 1;
-            }
-        }
-        assert!(
-            finite > 10_000 && overflowing > 10_000,
-            "{finite} / {overflowing}"
-        );
+            (plant, w)
+        }));
     }
 
     #[test]
     fn energy_is_finite_agrees_with_the_energy() {
         let mut random = Random(0x0e4e_4691);
-        let (mut finite, mut overflowing) = (0, 0);
-        for _ in 0..100_000 {
+        assert_energy_is_finite_agrees((0..100_000).map(|_| {
             // Velocities from 1e-10 to 1e200 (the energy overflows beyond about 1e154), masses
             // up to 1e120, any angle.
             let magnitude = |r: &mut Random, hi: f64| {
@@ -748,17 +755,7 @@ mod tests {
                 random.next(-10.0, 10.0),
                 magnitude(&mut random, 200.0),
             ];
-            let exact = plant.energy(&w).is_finite();
-            assert_eq!(plant.energy_is_finite(&w), exact, "{plant:?} {w:?}");
-            if exact {
-                finite += 1;
-            } else {
-                overflowing += 1;
-            }
-        }
-        assert!(
-            finite > 10_000 && overflowing > 10_000,
-            "{finite} / {overflowing}"
-        );
+            (plant, w)
+        }));
     }
 }
