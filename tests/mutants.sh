@@ -2,7 +2,7 @@
 # Mutation testing with cargo-mutants (issue 16): every mutant of the chosen code must be caught by
 # the Rust suite (`cargo test --lib --tests`, doctests and benches left out; the whole workspace's
 # tests: a mutant of the FMU runtime may be caught by a test of the tools in tools/tests), or be
-# listed as equivalent in README.md's testing section with the reason. Slow on 2 cores (a build and
+# listed in README.md's testing section with the reason it survives. Slow on 2 cores (a build and
 # the suite per mutant), so it is not part of .ci/run: run it for the files a change touches.
 #
 #   tests/mutants.sh src/physics/mod.rs src/physics/rk2.rs    # every mutant of these files
