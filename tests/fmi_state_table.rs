@@ -77,6 +77,36 @@ fn instance_in(state: S) -> Fmu {
 
 type Call = fn(&Fmu) -> fmi2Status;
 
+/// fmi2SetRealInputDerivatives of x_ref's first derivative (this FMU declares no input
+/// derivatives: the call is refused, for the state or for the capability).
+fn set_x_ref_derivative(f: &Fmu) -> fmi2Status {
+    // SAFETY: `c` is live; one reference, one order, one value.
+    unsafe {
+        (f.api.fmi2SetRealInputDerivatives)(
+            f.c,
+            [f.model.vr("x_ref")].as_ptr(),
+            1,
+            [1].as_ptr(),
+            [0.0].as_ptr(),
+        )
+    }
+}
+
+/// fmi2GetRealOutputDerivatives of F's first derivative (maxOutputDerivativeOrder is 0).
+fn get_f_derivative(f: &Fmu) -> fmi2Status {
+    let mut out = [0.0];
+    // SAFETY: `c` is live; one reference, one order, one writable value.
+    unsafe {
+        (f.api.fmi2GetRealOutputDerivatives)(
+            f.c,
+            [f.model.vr("F")].as_ptr(),
+            1,
+            [1].as_ptr(),
+            out.as_mut_ptr(),
+        )
+    }
+}
+
 /// (function, the states the standard allows it in, a call with valid arguments, the answer
 /// when allowed).
 fn table() -> Vec<(&'static str, &'static [S], Call, fmi2Status)> {
@@ -261,36 +291,13 @@ fn table() -> Vec<(&'static str, &'static [S], Call, fmi2Status)> {
         (
             "fmi2SetRealInputDerivatives",
             &[],
-            |f| {
-                // SAFETY: one reference, one order, one value.
-                unsafe {
-                    (f.api.fmi2SetRealInputDerivatives)(
-                        f.c,
-                        [f.model.vr("x_ref")].as_ptr(),
-                        1,
-                        [1].as_ptr(),
-                        [0.0].as_ptr(),
-                    )
-                }
-            },
+            set_x_ref_derivative,
             fmi2OK,
         ),
         (
             "fmi2GetRealOutputDerivatives",
             &[],
-            |f| {
-                let mut out = [0.0];
-                // SAFETY: one reference, one order, one writable value.
-                unsafe {
-                    (f.api.fmi2GetRealOutputDerivatives)(
-                        f.c,
-                        [f.model.vr("F")].as_ptr(),
-                        1,
-                        [1].as_ptr(),
-                        out.as_mut_ptr(),
-                    )
-                }
-            },
+            get_f_derivative,
             fmi2OK,
         ),
         (
@@ -675,36 +682,13 @@ fn an_undeclared_capability_is_refused_for_itself_in_the_states_the_table_allows
             "fmi2SetRealInputDerivatives",
             &[Instantiated, InitializationMode, StepComplete],
             "canInterpolateInputs = false",
-            |f| {
-                // SAFETY: one reference, one order, one value.
-                unsafe {
-                    (f.api.fmi2SetRealInputDerivatives)(
-                        f.c,
-                        [f.model.vr("x_ref")].as_ptr(),
-                        1,
-                        [1].as_ptr(),
-                        [0.0].as_ptr(),
-                    )
-                }
-            },
+            set_x_ref_derivative,
         ),
         (
             "fmi2GetRealOutputDerivatives",
             &[StepComplete, StepFailed, Terminated, Error],
             "maxOutputDerivativeOrder = 0",
-            |f| {
-                let mut out = [0.0];
-                // SAFETY: one reference, one order, one writable value.
-                unsafe {
-                    (f.api.fmi2GetRealOutputDerivatives)(
-                        f.c,
-                        [f.model.vr("F")].as_ptr(),
-                        1,
-                        [1].as_ptr(),
-                        out.as_mut_ptr(),
-                    )
-                }
-            },
+            get_f_derivative,
         ),
     ];
     for (function, allowed, capability, call) in derivative_calls {

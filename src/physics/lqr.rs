@@ -653,8 +653,7 @@ mod tests {
             seed ^= seed << 17;
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
-        let (mut finite, mut infinite) = (0, 0);
-        for _ in 0..20_000 {
+        let cases = (0..20_000).flat_map(|_| {
             let mut magnitude = || {
                 let v = 10f64.powf(-5.0 + 315.0 * next());
                 if next() < 0.5 {
@@ -666,21 +665,9 @@ mod tests {
             let w = [magnitude(), magnitude(), magnitude(), magnitude()];
             let w_ref = [magnitude(), 0.0, 0.0, 0.0];
             let t = 1.2 * next();
-            for schedule in [&table, &constant, &nan, &nan_table] {
-                let exact = schedule.control(t, &w, &w_ref).is_finite();
-                assert_eq!(
-                    schedule.control_is_finite(t, &w, &w_ref),
-                    exact,
-                    "{w:?} at {t}"
-                );
-                if exact {
-                    finite += 1;
-                } else {
-                    infinite += 1;
-                }
-            }
-        }
-        assert!(finite > 5_000 && infinite > 5_000, "{finite} / {infinite}");
+            [&table, &constant, &nan, &nan_table].map(|schedule| (schedule, t, w, w_ref))
+        });
+        assert_control_is_finite_agrees(cases, 5_000);
     }
 
     /// The same where the bound decides, near overflow: a deviation `w - w_ref` of up to 2e308
@@ -693,7 +680,7 @@ mod tests {
             0.5,
             vec![[1.0, -2.0, 30.0, -4.0], [0.5, -1.0, 0.5, 2.0]],
         ));
-        let (mut finite, mut infinite) = (0, 0);
+        let mut cases = Vec::new();
         for i in 0..4 {
             for exponent in 300..=308 {
                 for mantissa in [1.0, 1.5, 3.0, 7.0, 9.9] {
@@ -705,23 +692,39 @@ mod tests {
                         let (mut w, mut w_ref) = ([1.0; 4], [2.0; 4]);
                         (w[i], w_ref[i]) = (w_i, ref_i);
                         for t in [0.0, 0.25, 0.5] {
-                            let exact = table.control(t, &w, &w_ref).is_finite();
-                            assert_eq!(
-                                table.control_is_finite(t, &w, &w_ref),
-                                exact,
-                                "{w:?} {w_ref:?} at {t}"
-                            );
-                            if exact {
-                                finite += 1;
-                            } else {
-                                infinite += 1;
-                            }
+                            cases.push((&table, t, w, w_ref));
                         }
                     }
                 }
             }
         }
-        assert!(finite > 100 && infinite > 100, "{finite} / {infinite}");
+        assert_control_is_finite_agrees(cases.into_iter(), 100);
+    }
+
+    /// `control_is_finite` against whether the control it bounds is finite, for each case; and
+    /// more than `at_least` cases of each answer, so that both are checked.
+    fn assert_control_is_finite_agrees<'a>(
+        cases: impl Iterator<Item = (&'a GainSchedule, f64, State, State)>,
+        at_least: usize,
+    ) {
+        let (mut finite, mut infinite) = (0, 0);
+        for (schedule, t, w, w_ref) in cases {
+            let exact = schedule.control(t, &w, &w_ref).is_finite();
+            assert_eq!(
+                schedule.control_is_finite(t, &w, &w_ref),
+                exact,
+                "{w:?} {w_ref:?} at {t}"
+            );
+            if exact {
+                finite += 1;
+            } else {
+                infinite += 1;
+            }
+        }
+        assert!(
+            finite > at_least && infinite > at_least,
+            "{finite} / {infinite}"
+        );
     }
 
     #[test]
