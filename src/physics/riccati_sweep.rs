@@ -494,6 +494,14 @@ mod tests {
                 ..
             })
         ));
+        // The points such a grid would have, n + 1 (here n = 1e8 intervals).
+        assert_eq!(
+            riccati_grid_intervals(1000.0, 1e-5),
+            Err(RiccatiError::TableTooLarge {
+                points: 100_000_001,
+                limit: MAX_RICCATI_POINTS,
+            })
+        );
         assert!(riccati_grid_intervals(1e300, 1e-300).is_err());
         let problem = cart_pole_problem(&CartPole::PAPER, [1.0; 4], 1.0);
         let terminal = problem.q * 2.0;
@@ -688,6 +696,26 @@ mod tests {
         let mut general = paper;
         general.a[(0, 0)] = -0.5;
         assert!(!is_second_order(&general));
+    }
+
+    /// The cheap bounds' margin where they are tight: a closed loop with one nonzero entry, on
+    /// the diagonal, has `||M^k||_F = ||M||_F^k`, so both cheap bounds equal the exact one but for
+    /// the margin. A limit just below the exact bound (within the margin) is not settled.
+    #[test]
+    fn a_tight_cheap_bound_is_not_settled_below_the_exact_one() {
+        let mut problem = cart_pole_problem(&CartPole::PAPER, [1.0; 4], 1.0);
+        problem.a = Matrix4::zeros();
+        problem.a[(0, 0)] = -3.0;
+        let p = Matrix4::zeros(); // K = 0: the closed loop is A
+        let exact = flow_rate_bound(&problem, &p);
+        assert_eq!(exact, 6.0);
+        for factor in [1.0 - 5e-4, 1.0 - 1e-6] {
+            let rate = rate_bound_settling::<false>(&problem, &p, exact * factor);
+            assert!(rate.exact && rate.value == exact, "{factor}: {rate:?}");
+        }
+        // Far enough above, the first cheap bound settles.
+        let rate = rate_bound_settling::<false>(&problem, &p, exact * 1.01);
+        assert!(!rate.exact && rate.value == exact * 1.01, "{rate:?}");
     }
 
     #[test]

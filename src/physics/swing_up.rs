@@ -349,6 +349,38 @@ mod tests {
         assert_eq!(pump_sign(&[0.0, 0.0, 0.1, 0.5]), 1.0);
     }
 
+    /// The FMI `mode` numbers and the held part's FMU-state numbers, both ways: every held part
+    /// comes back as itself, "not initialized" as `None`, and numbers no held part gives as a
+    /// valid held part (a sign of +-1, a mode that exists).
+    #[test]
+    fn the_mode_and_the_held_part_round_trip_through_their_numbers() {
+        assert_eq!(Mode::of_integer(0), Some(Mode::SwingingUp));
+        assert_eq!(Mode::of_integer(1), Some(Mode::Balancing));
+        for other in [-1, 2, i32::MIN, i32::MAX] {
+            assert_eq!(Mode::of_integer(other), None, "{other}");
+        }
+        for mode in [Mode::SwingingUp, Mode::Balancing] {
+            for sign in [-1.0, 1.0] {
+                let held = Held { mode, sign };
+                let numbers = Held::to_numbers(Some(held));
+                assert_eq!(numbers, [1.0, sign]);
+                assert_eq!(Held::from_numbers(&numbers, mode as i32), Some(held));
+            }
+        }
+        assert_eq!(Held::to_numbers(None), [0.0, 1.0]);
+        assert_eq!(Held::from_numbers(&[0.0, 1.0], 1), None);
+        assert_eq!(Held::from_numbers(&[1.0], 1), None);
+        assert_eq!(Held::from_numbers(&[], 1), None);
+        for (sign, held_sign) in [(-0.5, -1.0), (0.0, 1.0), (-0.0, 1.0), (3.0, 1.0)] {
+            let held = Held::from_numbers(&[2.0, sign], 7).expect("initialized");
+            assert_eq!(
+                (held.mode, held.sign),
+                (Mode::SwingingUp, held_sign),
+                "{sign}"
+            );
+        }
+    }
+
     #[test]
     fn the_energy_is_zero_upright_and_minus_two_mgl_hanging() {
         let plant = CartPole::PAPER;
