@@ -716,6 +716,22 @@ mod tests {
         // Far enough above, the first cheap bound settles.
         let rate = rate_bound_settling::<false>(&problem, &p, exact * 1.01);
         assert!(!rate.exact && rate.value == exact * 1.01, "{rate:?}");
+        // A limit that is not positive (or NaN) always gives the exact value.
+        for limit in [0.0, -1.0, f64::NAN] {
+            let rate = rate_bound_settling::<false>(&problem, &p, limit);
+            assert!(rate.exact && rate.value == exact, "{limit}: {rate:?}");
+        }
+        // No dynamics (A = 0, K = 0): the rate is 0, exactly, whatever the limit.
+        problem.a = Matrix4::zeros();
+        assert_eq!(flow_rate_bound(&problem, &p), 0.0);
+        for limit in [0.0, 1.0, f64::NAN] {
+            let rate = rate_bound_settling::<false>(&problem, &p, limit);
+            assert!(
+                rate.value == 0.0 || rate.value == limit,
+                "{limit}: {rate:?}"
+            );
+            assert_eq!(rate.exact, !(limit > 0.0), "{limit}: {rate:?}");
+        }
     }
 
     #[test]

@@ -389,6 +389,58 @@ mod tests {
     }
 
     #[test]
+    fn the_swing_energy_gradient_matches_central_differences() {
+        let plant = FRICTION;
+        for w in [
+            [0.2, -0.7, 1.1, 1.9],
+            [0.0, 0.0, PI, 0.0],
+            [-1.0, 0.3, -2.5, -0.8],
+        ] {
+            let (energy, gradient) = swing_energy_gradient(&plant, &w);
+            assert_eq!(energy, swing_energy(&plant, &w));
+            for k in 0..4 {
+                let (mut wp, mut wm) = (w, w);
+                wp[k] += 1e-6;
+                wm[k] -= 1e-6;
+                let fd = (swing_energy(&plant, &wp) - swing_energy(&plant, &wm)) / 2e-6;
+                // Central differences of these smooth terms are good to about 1e-10 here.
+                assert!(
+                    (fd - gradient[k]).abs() < 1e-8,
+                    "dE/dw{k} at {w:?}: {fd} vs {}",
+                    gradient[k]
+                );
+            }
+        }
+    }
+
+    /// The held sign is that of the third event indicator while swinging, so an event fires
+    /// exactly where the sign the law uses changes: down to products that underflow to +-0.
+    #[test]
+    fn the_pump_sign_is_the_sign_of_its_event_indicator() {
+        let law = SwingUpLaw::DEFAULT;
+        let swinging = swinging(1.0);
+        for theta in [0.0, 0.4, 1.2, PI / 2.0, 2.0, PI, -1.0, 4.0] {
+            for theta_dot in [-3.0, -1e-300, -5e-324, -0.0, 0.0, 5e-324, 1e-300, 2.0] {
+                let w = [0.0, 0.0, theta, theta_dot];
+                let indicator = law.indicators(swinging, &w)[2];
+                let expected = if indicator < 0.0 { -1.0 } else { 1.0 };
+                assert_eq!(pump_sign(&w), expected, "{w:?}: indicator {indicator:e}");
+            }
+        }
+    }
+
+    /// The clamp and its slope: the value and 1 inside and on the bounds, the bound and 0
+    /// beyond them.
+    #[test]
+    fn the_clamp_keeps_the_value_on_its_bounds() {
+        assert_eq!(clamp_with_slope(0.5, 2.0), (0.5, 1.0));
+        assert_eq!(clamp_with_slope(2.0, 2.0), (2.0, 1.0));
+        assert_eq!(clamp_with_slope(-2.0, 2.0), (-2.0, 1.0));
+        assert_eq!(clamp_with_slope(2.5, 2.0), (2.0, 0.0));
+        assert_eq!(clamp_with_slope(-2.5, 2.0), (-2.0, 0.0));
+    }
+
+    #[test]
     fn modes_switch_with_hysteresis() {
         let law = SwingUpLaw::DEFAULT;
         assert_eq!(law.start_mode(0.29), Mode::Balancing);
@@ -398,6 +450,15 @@ mod tests {
         assert_eq!(law.next_mode(Mode::Balancing, 0.4), Mode::Balancing);
         assert_eq!(law.next_mode(Mode::Balancing, -0.61), Mode::SwingingUp);
         assert_eq!(law.next_mode(Mode::SwingingUp, -TAU + 0.2), Mode::Balancing);
+        // On the angles themselves nothing changes: caught below theta_catch, released above
+        // theta_release.
+        for catch in [law.theta_catch, -law.theta_catch] {
+            assert_eq!(law.start_mode(catch), Mode::SwingingUp);
+            assert_eq!(law.next_mode(Mode::SwingingUp, catch), Mode::SwingingUp);
+        }
+        for release in [law.theta_release, -law.theta_release] {
+            assert_eq!(law.next_mode(Mode::Balancing, release), Mode::Balancing);
+        }
     }
 
     #[test]
@@ -415,6 +476,17 @@ mod tests {
         );
         assert!(bad(SwingUpLaw {
             theta_release: 3.5,
+            ..SwingUpLaw::DEFAULT
+        })
+        .is_err_and(|e| e.contains("< pi")));
+        // The bounds themselves are refused: 0 < theta_catch < theta_release < pi.
+        assert!(bad(SwingUpLaw {
+            theta_release: SwingUpLaw::DEFAULT.theta_catch,
+            ..SwingUpLaw::DEFAULT
+        })
+        .is_err_and(|e| e.contains("theta_release > theta_catch")));
+        assert!(bad(SwingUpLaw {
+            theta_release: PI,
             ..SwingUpLaw::DEFAULT
         })
         .is_err_and(|e| e.contains("< pi")));
