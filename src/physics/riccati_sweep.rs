@@ -475,6 +475,7 @@ mod tests {
     use crate::physics::cartpole::CartPole;
     use crate::physics::lqr::gain_from_riccati;
     use crate::physics::riccati::tests::cart_pole_problem;
+    use nalgebra::Vector4;
 
     fn relative_error(a: [f64; 4], b: [f64; 4]) -> f64 {
         let diff: f64 = (0..4).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt();
@@ -630,11 +631,22 @@ mod tests {
     fn the_lazy_rate_bound_changes_no_bit_of_the_sweep() {
         let paper = cart_pole_problem(&CartPole::PAPER, [1.0; 4], 1.0);
         let aggressive = cart_pole_problem(&CartPole::PAPER, [1e6, 1.0, 1e6, 1.0], 1e-4);
+        let slow = |a: f64| LqrProblem {
+            a: Matrix4::identity() * a,
+            q: Matrix4::identity() * 1e-3,
+            ..paper
+        };
         let cases = [
             (paper, Matrix4::zeros(), 2.0, 1e-3),
             (paper, Matrix4::identity() * 100.0, 1.0, 0.05),
             (aggressive, Matrix4::zeros(), 1.0, 0.01),
             (aggressive, Matrix4::identity(), 0.5, 0.02),
+            // Slow dynamics on intervals longer than 1 s (rates from 0.02 at the start), each one
+            // piece or a few: a one-piece limit that is too large for such an interval (as
+            // `MAX_STEP_TIMES_RATE * length` or `% length` would be) settles wrongly.
+            (slow(-0.01), Matrix4::zeros(), 20.0, 2.0),
+            (slow(-0.05), Matrix4::zeros(), 20.0, 2.0),
+            (slow(-0.15), Matrix4::identity(), 10.0, 2.5),
         ];
         for (problem, p_terminal, horizon, h) in cases {
             let (expected, expected_substeps) =
@@ -731,6 +743,68 @@ mod tests {
                 "{limit}: {rate:?}"
             );
             assert_eq!(rate.exact, !(limit > 0.0), "{limit}: {rate:?}");
+        }
+    }
+
+    /// A problem with every entry of A and B nonzero and `r != 1`, so that no term of the
+    /// closed loop is zero or unscaled.
+    fn general_problem() -> LqrProblem {
+        let mut problem = cart_pole_problem(&CartPole::PAPER, [1.0, 2.0, 3.0, 0.5], 0.37);
+        problem.a += Matrix4::from_fn(|i, j| 0.1 * (1 + i + 2 * j) as f64);
+        problem.b = Vector4::new(0.3, -1.1, 0.7, 2.2);
+        problem
+    }
+
+    /// The closed loop the rate bounds are taken of is `A - B B' P / r`, as nalgebra forms it
+    /// (`LqrProblem::closed_loop`), for a general problem and for the cart-pole's structure.
+    #[test]
+    fn the_rate_bound_is_of_the_closed_loop() {
+        let general = general_problem();
+        let kinematic = cart_pole_problem(&CartPole::PAPER, [1.0, 2.0, 3.0, 0.5], 0.37);
+        assert!(!is_second_order(&general) && is_second_order(&kinematic));
+        let p = Matrix4::from_fn(|i, j| 1.0 / (1 + i + j) as f64) * 3.0; // symmetric, dense
+        for (problem, columns) in [
+            (general, closed_loop_columns::<false>(&general, &p)),
+            (kinematic, closed_loop_columns::<true>(&kinematic, &p)),
+            (kinematic, closed_loop_columns::<false>(&kinematic, &p)),
+        ] {
+            let expected = problem.closed_loop(&p);
+            for (i, j) in (0..4).flat_map(|i| (0..4).map(move |j| (i, j))) {
+                let error = (columns[j][i] - expected[(i, j)]).abs();
+                assert!(error <= 1e-14 * expected.norm(), "({i}, {j}): {error:e}");
+            }
+        }
+    }
+
+    /// The exact bound against the closed loop's eigenvalues (nalgebra): at least `2 rho`
+    /// (Gelfand's sequence decreases to the spectral radius), at most `2 ||A_cl||_F`, and at most
+    /// twice `2 rho` at the stabilising solutions (measured: 1.12 to 1.61 times; `2 ||A_cl||_F`
+    /// is up to 800 times the bound on the aggressive weights).
+    #[test]
+    fn the_exact_rate_bound_is_twice_the_spectral_radius_or_a_little_more() {
+        let paper = |q_diag, r| cart_pole_problem(&CartPole::PAPER, q_diag, r);
+        for problem in [
+            paper([1.0; 4], 1.0),
+            paper([0.0, 1.0, 1.0, 1.0], 0.5),
+            paper([1e6, 1.0, 1e6, 1.0], 1e-4),
+            general_problem(),
+        ] {
+            let p = solve_care(&problem).expect("solvable");
+            let closed_loop = problem.closed_loop(&p);
+            let radius = eigenvalues(&closed_loop)
+                .expect("finite")
+                .iter()
+                .map(|z| z.norm())
+                .fold(0.0, f64::max);
+            let bound = flow_rate_bound(&problem, &p);
+            assert!(
+                2.0 * radius <= bound
+                    && bound <= 2.0 * 2.0 * radius
+                    && bound <= 2.0 * closed_loop.norm(),
+                "2 rho = {}, bound {bound}, 2 ||A_cl|| = {}",
+                2.0 * radius,
+                2.0 * closed_loop.norm()
+            );
         }
     }
 
