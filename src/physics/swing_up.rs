@@ -440,6 +440,27 @@ mod tests {
         assert_eq!(clamp_with_slope(-2.5, 2.0), (-2.0, 0.0));
     }
 
+    /// The closed loop's force inside a substep is the law's, with its discrete part held, plus
+    /// the disturbance.
+    #[test]
+    fn the_feedback_is_the_law_plus_the_disturbance() {
+        let law = SwingUpLaw::DEFAULT;
+        let w = [0.3, -0.4, 2.5, 1.7];
+        for held in [swinging(1.0), swinging(-1.0)] {
+            let mut feedback = SwingUpFeedback {
+                plant: &FRICTION,
+                law: &law,
+                gain: GAIN,
+                held,
+                x_ref: 0.2,
+                disturbance: 2.5,
+            };
+            let law_force = law.force(&FRICTION, &GAIN, held, &w, 0.2);
+            assert!(law_force.abs() > 0.1);
+            assert_eq!(feedback.force(7.0, &w), law_force + 2.5);
+        }
+    }
+
     #[test]
     fn modes_switch_with_hysteresis() {
         let law = SwingUpLaw::DEFAULT;
@@ -545,6 +566,17 @@ mod tests {
                     sign: 1.0,
                 },
                 [0.1, -0.2, TAU + 0.05, 0.3],
+            ),
+            // No gain of 1 (the default k_x_dot is), so that no factor drops out.
+            (
+                SwingUpLaw {
+                    k_energy: 3.0,
+                    k_x: 0.7,
+                    k_x_dot: 1.3,
+                    ..SwingUpLaw::DEFAULT
+                },
+                swinging(-1.0),
+                [0.4, 0.9, 1.9, -1.1],
             ),
         ];
         for (law, held, w) in cases {
