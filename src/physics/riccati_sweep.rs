@@ -594,6 +594,8 @@ mod tests {
         horizon: f64,
         h: f64,
     ) -> (Vec<Matrix4<f64>>, u64) {
+        // As the sweep does: a non-finite A would never end the loop below.
+        problem.check().expect("a valid problem");
         let n = riccati_grid_intervals(horizon, h).expect("grid");
         let grid_step = horizon / n as f64;
         let mut p = symmetrised(p_terminal);
