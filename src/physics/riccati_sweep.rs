@@ -587,6 +587,31 @@ mod tests {
         assert!(!plain_ok, "the unsplit sweep unexpectedly worked");
     }
 
+    /// The cap on sub-steps counts every sub-step of the sweep: a sweep that needs some ten
+    /// thousand per interval runs, and one that would need 10^12 is refused before its first
+    /// step, with the number it would need.
+    #[test]
+    fn the_sub_step_cap_counts_the_whole_sweep() {
+        let paper = cart_pole_problem(&CartPole::PAPER, [1.0; 4], 1.0);
+        let fast = |a: f64| LqrProblem {
+            a: Matrix4::identity() * a,
+            ..paper
+        };
+        // 2 ||A^16||^(1/16) = 5218: 10 436 pieces in each of the 2 intervals of 0.5 s.
+        let count =
+            riccati_backward_rk2_visit(&fast(-2500.0), &Matrix4::zeros(), 1.0, 0.5, |_, _| {})
+                .expect("a stiff sweep within the cap");
+        assert!((20_000..22_000).contains(&count.substeps), "{count:?}");
+        match riccati_backward_rk2_visit(&fast(-1e12), &Matrix4::zeros(), 1.0, 0.5, |_, _| {}) {
+            Err(RiccatiError::TooStiff { substeps, limit }) => {
+                assert_eq!(limit, MAX_RICCATI_SUBSTEPS);
+                // ceil(0.5 * 2.09e12 / 0.25) pieces for the first interval.
+                assert!((4.1e12..4.3e12).contains(&(substeps as f64)), "{substeps}");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
     /// The sweep as it was before the lazy rate: `flow_rate_bound` at every state.
     fn sweep_with_exact_rates(
         problem: &LqrProblem,
