@@ -835,6 +835,43 @@ mod tests {
         }
     }
 
+    /// The Hamiltonian bound is `2 ||H^16||_F^(1/16)` of `H = [[A, -B B'/r], [-Q, -A']]`, with H
+    /// built here entry by entry from A, B, Q and r; and 0 for a problem with no dynamics and no
+    /// weights.
+    #[test]
+    fn the_hamiltonian_bound_is_of_the_hamiltonian() {
+        for problem in [
+            general_problem(),
+            cart_pole_problem(&CartPole::PAPER, [1e6, 1.0, 1e6, 1.0], 1e-4),
+        ] {
+            let (a, b, q, r) = (problem.a, problem.b, problem.q, problem.r);
+            let h = SMatrix::<f64, 8, 8>::from_fn(|i, j| match (i < 4, j < 4) {
+                (true, true) => a[(i, j)],
+                (true, false) => -b[i] * b[j - 4] / r,
+                (false, true) => -q[(i - 4, j)],
+                (false, false) => -a[(j - 4, i - 4)],
+            });
+            let scale = h.norm();
+            let mut power = h / scale;
+            for _ in 0..4 {
+                power = power * power;
+            }
+            let expected = 2.0 * scale * power.norm().powf(1.0 / 16.0);
+            let bound = hamiltonian_rate_bound(&problem);
+            assert!(
+                (bound - expected).abs() <= 1e-12 * expected,
+                "{bound} vs {expected}"
+            );
+        }
+        let nothing = LqrProblem {
+            a: Matrix4::zeros(),
+            b: Vector4::zeros(),
+            q: Matrix4::zeros(),
+            r: 1.0,
+        };
+        assert_eq!(hamiltonian_rate_bound(&nothing), 0.0);
+    }
+
     #[test]
     fn the_hamiltonian_bounds_the_rate_at_the_stabilising_solution() {
         for (q_diag, r) in [
