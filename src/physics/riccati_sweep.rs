@@ -803,6 +803,32 @@ mod tests {
         }
     }
 
+    /// The sweep's operator is `LqrProblem::riccati_operator` (nalgebra's products) for a
+    /// symmetric P, on a problem with every entry of A and B nonzero and on the cart-pole's
+    /// structure.
+    #[test]
+    fn the_sweep_operator_is_the_riccati_operator() {
+        let general = general_problem();
+        let kinematic = cart_pole_problem(&CartPole::PAPER, [1.0, 2.0, 3.0, 0.5], 0.37);
+        let p = Matrix4::from_fn(|i, j| 1.0 / (1 + i + j) as f64) * 3.0;
+        for (problem, operator) in [
+            (
+                general,
+                symmetric_riccati_operator::<false>(&general, &p.data.0),
+            ),
+            (
+                kinematic,
+                symmetric_riccati_operator::<true>(&kinematic, &p.data.0),
+            ),
+        ] {
+            let expected = problem.riccati_operator(&p);
+            for (i, j) in (0..4).flat_map(|i| (0..4).map(move |j| (i, j))) {
+                let error = (operator[j][i] - expected[(i, j)]).abs();
+                assert!(error <= 1e-14 * expected.norm(), "({i}, {j}): {error:e}");
+            }
+        }
+    }
+
     /// The exact bound against the closed loop's eigenvalues (nalgebra): at least `2 rho`
     /// (Gelfand's sequence decreases to the spectral radius), at most `2 ||A_cl||_F`, and at most
     /// twice `2 rho` at the stabilising solutions (measured: 1.12 to 1.61 times; `2 ||A_cl||_F`
