@@ -461,6 +461,14 @@ mod tests {
         }
     }
 
+    /// The balancing design is the infinite-horizon LQR of the weights given.
+    #[test]
+    fn the_balancing_design_has_the_weights_given_and_no_horizon() {
+        let design = infinite_horizon_lqr([2.0, 3.0, 4.0, 5.0], 0.7);
+        assert_eq!((design.q_diag, design.r), ([2.0, 3.0, 4.0, 5.0], 0.7));
+        assert_eq!(design.horizon, 0.0);
+    }
+
     #[test]
     fn modes_switch_with_hysteresis() {
         let law = SwingUpLaw::DEFAULT;
