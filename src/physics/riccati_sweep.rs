@@ -769,7 +769,8 @@ mod tests {
                 rate.value == 0.0 || rate.value == limit,
                 "{limit}: {rate:?}"
             );
-            assert_eq!(rate.exact, !(limit > 0.0), "{limit}: {rate:?}");
+            let positive = limit > 0.0;
+            assert_eq!(rate.exact, !positive, "{limit}: {rate:?}");
         }
     }
 
@@ -789,17 +790,26 @@ mod tests {
         let general = general_problem();
         let kinematic = cart_pole_problem(&CartPole::PAPER, [1.0, 2.0, 3.0, 0.5], 0.37);
         assert!(!is_second_order(&general) && is_second_order(&kinematic));
-        let p = Matrix4::from_fn(|i, j| 1.0 / (1 + i + j) as f64) * 3.0; // symmetric, dense
+        let p = dense_symmetric();
         for (problem, columns) in [
             (general, closed_loop_columns::<false>(&general, &p)),
             (kinematic, closed_loop_columns::<true>(&kinematic, &p)),
             (kinematic, closed_loop_columns::<false>(&kinematic, &p)),
         ] {
-            let expected = problem.closed_loop(&p);
-            for (i, j) in (0..4).flat_map(|i| (0..4).map(move |j| (i, j))) {
-                let error = (columns[j][i] - expected[(i, j)]).abs();
-                assert!(error <= 1e-14 * expected.norm(), "({i}, {j}): {error:e}");
-            }
+            assert_columns_agree(&columns, &problem.closed_loop(&p));
+        }
+    }
+
+    /// A symmetric P with no zero entry.
+    fn dense_symmetric() -> Matrix4<f64> {
+        Matrix4::from_fn(|i, j| 1.0 / (1 + i + j) as f64) * 3.0
+    }
+
+    /// A column array (`m[j][i]` is entry (i, j)) against nalgebra's matrix, to rounding.
+    fn assert_columns_agree(columns: &[[f64; 4]; 4], expected: &Matrix4<f64>) {
+        for (i, j) in (0..4).flat_map(|i| (0..4).map(move |j| (i, j))) {
+            let error = (columns[j][i] - expected[(i, j)]).abs();
+            assert!(error <= 1e-14 * expected.norm(), "({i}, {j}): {error:e}");
         }
     }
 
@@ -810,23 +820,11 @@ mod tests {
     fn the_sweep_operator_is_the_riccati_operator() {
         let general = general_problem();
         let kinematic = cart_pole_problem(&CartPole::PAPER, [1.0, 2.0, 3.0, 0.5], 0.37);
-        let p = Matrix4::from_fn(|i, j| 1.0 / (1 + i + j) as f64) * 3.0;
-        for (problem, operator) in [
-            (
-                general,
-                symmetric_riccati_operator::<false>(&general, &p.data.0),
-            ),
-            (
-                kinematic,
-                symmetric_riccati_operator::<true>(&kinematic, &p.data.0),
-            ),
-        ] {
-            let expected = problem.riccati_operator(&p);
-            for (i, j) in (0..4).flat_map(|i| (0..4).map(move |j| (i, j))) {
-                let error = (operator[j][i] - expected[(i, j)]).abs();
-                assert!(error <= 1e-14 * expected.norm(), "({i}, {j}): {error:e}");
-            }
-        }
+        let p = dense_symmetric();
+        let operator = symmetric_riccati_operator::<false>(&general, &p.data.0);
+        assert_columns_agree(&operator, &general.riccati_operator(&p));
+        let operator = symmetric_riccati_operator::<true>(&kinematic, &p.data.0);
+        assert_columns_agree(&operator, &kinematic.riccati_operator(&p));
     }
 
     /// The exact bound against the closed loop's eigenvalues (nalgebra): at least `2 rho`
