@@ -208,12 +208,21 @@ fn bass_stabilising_gain(problem: &LqrProblem) -> Result<RowVector4<f64>, Riccat
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::physics::cartpole::CartPole;
     use crate::physics::lqr::gain_from_riccati;
     use crate::physics::riccati::tests::cart_pole_problem;
     use nalgebra::Vector4;
+
+    /// The largest eigenvalue modulus of `m` (finite), the tests' reference for rate bounds.
+    pub(in crate::physics) fn spectral_radius(m: &Matrix4<f64>) -> f64 {
+        eigenvalues(m)
+            .expect("finite")
+            .iter()
+            .map(|z| z.norm())
+            .fold(0.0, f64::max)
+    }
 
     fn assert_gain(actual: [f64; 4], expected: [f64; 4], rel: f64) {
         for k in 0..4 {
@@ -352,11 +361,7 @@ mod tests {
             },
         ] {
             let problem = cart_pole_problem(&plant, [1.0; 4], 1.0);
-            let radius = eigenvalues(&problem.a)
-                .expect("finite")
-                .iter()
-                .map(|z| z.norm())
-                .fold(0.0, f64::max);
+            let radius = spectral_radius(&problem.a);
             let beta = 1.5 * radius + 0.01 * problem.a.norm();
             let k = bass_stabilising_gain(&problem).expect("controllable");
             for z in eigenvalues(&(problem.a - problem.b * k)).expect("finite") {

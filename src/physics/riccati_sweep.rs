@@ -471,7 +471,8 @@ pub fn hamiltonian_rate_bound(problem: &LqrProblem) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::physics::care::{eigenvalues, solve_care, solve_care_verified};
+    use crate::physics::care::tests::spectral_radius;
+    use crate::physics::care::{solve_care, solve_care_verified};
     use crate::physics::cartpole::CartPole;
     use crate::physics::lqr::gain_from_riccati;
     use crate::physics::riccati::tests::cart_pole_problem;
@@ -587,16 +588,21 @@ mod tests {
         assert!(!plain_ok, "the unsplit sweep unexpectedly worked");
     }
 
+    /// `A = a I` and `Q = q I`, with the cart-pole's input and r = 1: every mode at rate `a`.
+    fn scalar_dynamics(a: f64, q: f64) -> LqrProblem {
+        LqrProblem {
+            a: Matrix4::identity() * a,
+            q: Matrix4::identity() * q,
+            ..cart_pole_problem(&CartPole::PAPER, [1.0; 4], 1.0)
+        }
+    }
+
     /// The cap on sub-steps counts every sub-step of the sweep: a sweep that needs some ten
     /// thousand per interval runs, and one that would need 10^12 is refused before its first
     /// step, with the number it would need.
     #[test]
     fn the_sub_step_cap_counts_the_whole_sweep() {
-        let paper = cart_pole_problem(&CartPole::PAPER, [1.0; 4], 1.0);
-        let fast = |a: f64| LqrProblem {
-            a: Matrix4::identity() * a,
-            ..paper
-        };
+        let fast = |a: f64| scalar_dynamics(a, 1.0);
         // 2 ||A^16||^(1/16) = 5218: 10 436 pieces in each of the 2 intervals of 0.5 s.
         let count =
             riccati_backward_rk2_visit(&fast(-2500.0), &Matrix4::zeros(), 1.0, 0.5, |_, _| {})
@@ -658,11 +664,7 @@ mod tests {
     fn the_lazy_rate_bound_changes_no_bit_of_the_sweep() {
         let paper = cart_pole_problem(&CartPole::PAPER, [1.0; 4], 1.0);
         let aggressive = cart_pole_problem(&CartPole::PAPER, [1e6, 1.0, 1e6, 1.0], 1e-4);
-        let slow = |a: f64| LqrProblem {
-            a: Matrix4::identity() * a,
-            q: Matrix4::identity() * 1e-3,
-            ..paper
-        };
+        let slow = |a: f64| scalar_dynamics(a, 1e-3);
         let cases = [
             (paper, Matrix4::zeros(), 2.0, 1e-3),
             (paper, Matrix4::identity() * 100.0, 1.0, 0.05),
@@ -774,10 +776,16 @@ mod tests {
         }
     }
 
+    /// The cart-pole's structure (`B_0 = B_2 = 0`, the kinematic rows of A) with `r != 1` and
+    /// unequal weights.
+    fn kinematic_problem() -> LqrProblem {
+        cart_pole_problem(&CartPole::PAPER, [1.0, 2.0, 3.0, 0.5], 0.37)
+    }
+
     /// A problem with every entry of A and B nonzero and `r != 1`, so that no term of the
     /// closed loop is zero or unscaled.
     fn general_problem() -> LqrProblem {
-        let mut problem = cart_pole_problem(&CartPole::PAPER, [1.0, 2.0, 3.0, 0.5], 0.37);
+        let mut problem = kinematic_problem();
         problem.a += Matrix4::from_fn(|i, j| 0.1 * (1 + i + 2 * j) as f64);
         problem.b = Vector4::new(0.3, -1.1, 0.7, 2.2);
         problem
@@ -788,7 +796,7 @@ mod tests {
     #[test]
     fn the_rate_bound_is_of_the_closed_loop() {
         let general = general_problem();
-        let kinematic = cart_pole_problem(&CartPole::PAPER, [1.0, 2.0, 3.0, 0.5], 0.37);
+        let kinematic = kinematic_problem();
         assert!(!is_second_order(&general) && is_second_order(&kinematic));
         let p = dense_symmetric();
         for (problem, columns) in [
@@ -819,7 +827,7 @@ mod tests {
     #[test]
     fn the_sweep_operator_is_the_riccati_operator() {
         let general = general_problem();
-        let kinematic = cart_pole_problem(&CartPole::PAPER, [1.0, 2.0, 3.0, 0.5], 0.37);
+        let kinematic = kinematic_problem();
         let p = dense_symmetric();
         let operator = symmetric_riccati_operator::<false>(&general, &p.data.0);
         assert_columns_agree(&operator, &general.riccati_operator(&p));
@@ -842,11 +850,7 @@ mod tests {
         ] {
             let p = solve_care(&problem).expect("solvable");
             let closed_loop = problem.closed_loop(&p);
-            let radius = eigenvalues(&closed_loop)
-                .expect("finite")
-                .iter()
-                .map(|z| z.norm())
-                .fold(0.0, f64::max);
+            let radius = spectral_radius(&closed_loop);
             let bound = flow_rate_bound(&problem, &p);
             assert!(
                 2.0 * radius <= bound
@@ -906,11 +910,7 @@ mod tests {
         ] {
             let problem = cart_pole_problem(&CartPole::PAPER, q_diag, r);
             let p = solve_care(&problem).expect("solvable");
-            let radius = eigenvalues(&problem.closed_loop(&p))
-                .expect("finite")
-                .iter()
-                .map(|z| z.norm())
-                .fold(0.0, f64::max);
+            let radius = spectral_radius(&problem.closed_loop(&p));
             let bound = hamiltonian_rate_bound(&problem);
             // An upper bound of 2 rho, and not a loose one (Gelfand's 16th power).
             assert!(
